@@ -1,0 +1,18 @@
+"""lsrl_lab: a course package that teaches and reproduces *A Benchmark for Low-Switching-Cost RL*.
+
+Public entry points:
+
+    cfg = lsrl_lab.make_config(env="gymic", criterion="feature", preset="smoke", seed=0)
+    result = lsrl_lab.train(cfg)      # RunResult: switch_steps, switching_cost, eval_curve, ...
+
+Importing the package registers the GYMIC simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
+"""
+
+__version__ = "0.1.0"
+
+from . import criteria, envs, metrics  # noqa: E402  (envs registers GYMIC)
+from .config import Config, make_config  # noqa: E402
+from .experiment import RunResult, load_run, load_runs, train  # noqa: E402
+
+__all__ = ["Config", "RunResult", "criteria", "envs", "load_run", "load_runs", "make_config", "metrics",
+           "train", "__version__"]

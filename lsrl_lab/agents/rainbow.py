@@ -1,0 +1,239 @@
+"""Deterministic Rainbow: dueling C51, double-Q, 3-step returns, PER and a count bonus (Sec. 3, App. B.1).
+
+"Deterministic" (Sec. 3, footnote): no noisy nets and no epsilon-greedy; the deployed network acts
+greedily on expected Q, and exploration comes from a count-based bonus 0.01 / sqrt(n(phi(x))) with a
+SimHash phi (Tang et al. 2017), added to the env reward before rewards are clipped to [-1, 1].
+The online network learns once every 4 env steps from 32 prioritised transitions after 20K warm-up
+steps; a target network copies the online one every `target_update` env steps.
+Taught in notebooks/02_gymic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..errors import LsrlError
+from ..hashing import CountTable, SimHash
+from ..replay import PrioritizedReplay
+from .networks import DuelingC51, MLPEncoder
+
+
+@dataclass(frozen=True)
+class RainbowConfig:
+    """Hyper-parameters of deterministic Rainbow (App. B.1, Table 'basic hyper-parameters')."""
+
+    lr: float = 6.25e-5
+    """Adam learning rate."""
+    adam_eps: float = 1.5e-4
+    """Adam epsilon."""
+    fused_adam: bool = True
+    """Use torch's fused Adam kernel (same maths, faster on CPU where available)."""
+    minibatch_size: int = 32
+    """Transitions per gradient update."""
+    gamma: float = 0.99
+    """Discount factor."""
+    multi_step: int = 3
+    """n of the n-step return, in env steps."""
+    atoms: int = 51
+    """Support points of the C51 return distribution."""
+    v_min: float = -10.0
+    """Lowest support point."""
+    v_max: float = 10.0
+    """Highest support point."""
+    replay_capacity: int = 1_000_000
+    """Replay entries (about one per env step)."""
+    priority_exponent: float = 0.5
+    """omega: priorities are |TD|^omega."""
+    beta_start: float = 0.4
+    """Importance-sampling exponent at the start; annealed linearly to 1 over the run."""
+    replay_period: int = 4
+    """Env steps between gradient updates."""
+    learning_starts: int = 20_000
+    """Env steps of warm-up (the random-init deployed net acts) before the first update."""
+    target_update: int = 1_000
+    """Env steps between hard target-network copies (GYMIC 1K, Atari 8K)."""
+    grad_clip: float = 10.0
+    """Max gradient L2 norm."""
+    bonus: float = 0.01
+    """Count-bonus scale beta in beta / sqrt(n)."""
+    bonus_hash_dim: int = 32
+    """k of the count bonus's SimHash, in bits."""
+    reward_clip: float = 1.0
+    """Rewards (env reward + bonus) are clipped to [-reward_clip, reward_clip]."""
+    hidden: int = 128
+    """Units of the MLP encoder layers (GYMIC)."""
+    stream_hidden: int = 128
+    """Units of the dueling streams' hidden layer."""
+    stack: int = 4
+    """Frames (GYMIC: states) stacked into one observation."""
+
+    def __post_init__(self):
+        for name in ("minibatch_size", "multi_step", "atoms", "replay_capacity", "replay_period",
+                     "target_update", "hidden", "stream_hidden", "stack", "bonus_hash_dim"):
+            if getattr(self, name) < 1:
+                raise LsrlError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if self.learning_starts < 0:
+            raise LsrlError(f"learning_starts must be >= 0 env steps, got {self.learning_starts}")
+        if not self.v_min < self.v_max:
+            raise LsrlError(f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
+        if not 0 <= self.beta_start <= 1:
+            raise LsrlError(f"beta_start must lie in [0, 1], got {self.beta_start}")
+        if self.lr <= 0 or self.bonus < 0:
+            raise LsrlError("lr must be positive and bonus non-negative")
+
+
+def project_distribution(next_probs: torch.Tensor, returns: torch.Tensor, discounts: torch.Tensor,
+                         support: torch.Tensor) -> torch.Tensor:
+    """C51 projection of the target distribution onto the fixed support (Bellemare et al. 2017, Alg. 1).
+
+    The shifted atoms T z = G + discount * z, clamped to [v_min, v_max], split their probability between
+    the two neighbouring support points in proportion to closeness; an atom landing exactly on a
+    support point (l == u) gives it all of its mass.
+
+    Args:
+        next_probs: (B, atoms) probabilities of the bootstrap distribution.
+        returns: (B,) n-step returns G.
+        discounts: (B,) gamma^m, or 0 where the bootstrap state is terminal.
+        support: (atoms,) evenly spaced support points z.
+    """
+    atoms = support.numel()
+    v_min, v_max = float(support[0]), float(support[-1])
+    dz = (v_max - v_min) / (atoms - 1)
+    tz = (returns[:, None] + discounts[:, None] * support[None, :]).clamp(v_min, v_max)
+    b = ((tz - v_min) / dz).clamp(0, atoms - 1)
+    lower, upper = b.floor(), b.ceil()
+    w_lower = (upper - b) + (lower == upper).to(b.dtype)
+    w_upper = b - lower
+    offset = (torch.arange(len(b)) * atoms)[:, None]
+    target = torch.zeros(len(b) * atoms, dtype=next_probs.dtype)
+    target.index_add_(0, (lower.long() + offset).flatten(), (next_probs * w_lower).flatten())
+    target.index_add_(0, (upper.long() + offset).flatten(), (next_probs * w_upper).flatten())
+    return target.view(len(b), atoms)
+
+
+class RainbowAgent:
+    """Online, target and deployed dueling-C51 networks, the replay and the count bonus.
+
+    Only `deployed` acts (Alg. 1); `online` learns; `deploy()` copies online into deployed.
+    """
+
+    discrete = True
+    action_vector_dim = 1  # psi's action part is the scalar action index
+
+    def __init__(self, config: RainbowConfig, frame_shape, num_actions: int, total_steps: int,
+                 seed: int = 0, frame_dtype=np.float32):
+        self.config = config
+        self.num_actions = int(num_actions)
+        self.total_steps = int(total_steps)
+        self.stack = config.stack
+        self.obs_shape = (config.stack, *frame_shape)
+        self.obs_dim = int(np.prod(self.obs_shape))
+        torch.manual_seed(seed)
+        self.online = self._network()
+        self.deployed = self._network()
+        self.target = self._network()
+        for net in (self.deployed, self.target):
+            net.load_state_dict(self.online.state_dict())
+            net.requires_grad_(False)
+        kwargs = {"fused": True} if config.fused_adam else {}
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, eps=config.adam_eps, **kwargs)
+        self.support = torch.linspace(config.v_min, config.v_max, config.atoms)
+        rng = np.random.default_rng(seed)
+        self.replay = PrioritizedReplay(
+            config.replay_capacity, frame_shape, frame_dtype, stack=config.stack,
+            multi_step=config.multi_step, gamma=config.gamma,
+            priority_exponent=config.priority_exponent, seed=int(rng.integers(2**31)))
+        self.bonus_hash = SimHash(self.obs_dim, config.bonus_hash_dim, rng)
+        self.bonus_counts = CountTable()
+        self.updates = 0
+        self.last_loss = float("nan")
+
+    def _network(self) -> nn.Module:
+        c = self.config
+        return DuelingC51(MLPEncoder(self.obs_dim, c.hidden), self.num_actions, c.atoms, c.stream_hidden)
+
+    # --- acting: only the deployed network touches the environment -----------------------------
+    def act(self, obs: np.ndarray) -> int:
+        """Greedy action of the deployed policy on expected Q (no noise, no epsilon)."""
+        with torch.inference_mode():
+            probs = self.deployed(torch.from_numpy(obs).float().unsqueeze(0))
+            return int((probs[0] * self.support).sum(-1).argmax())
+
+    # --- learning ----------------------------------------------------------------------------
+    def observe(self, obs: np.ndarray, action, reward: float, next_frame: np.ndarray, h: int,
+                terminated: bool, truncated: bool) -> None:
+        """Store x_k (its newest frame), a_k and the clipped, bonus-augmented r_k in the replay."""
+        c = self.config
+        n = self.bonus_counts.visit(self.bonus_hash.key(obs))
+        r = min(max(reward + c.bonus / np.sqrt(n), -c.reward_clip), c.reward_clip)
+        self.replay.add(obs[-1], action, r, h)
+        if terminated or truncated:
+            self.replay.end_episode(next_frame, terminated)
+
+    def update(self, step: int) -> bool:
+        """One gradient step every `replay_period` env steps after warm-up; returns whether it learned."""
+        c = self.config
+        if step <= c.learning_starts:
+            return False
+        if step % c.target_update == 0:
+            self.target.load_state_dict(self.online.state_dict())
+        if step % c.replay_period != 0 or self.replay.tree.total <= 0:
+            return False
+        progress = min(1.0, step / self.total_steps)
+        self.learn(self.replay.sample(c.minibatch_size, c.beta_start + (1 - c.beta_start) * progress))
+        return True
+
+    def learn(self, batch) -> float:
+        """Distributional double-Q loss with importance weights; priorities become the per-sample loss."""
+        obs = torch.from_numpy(batch.obs).float()
+        next_obs = torch.from_numpy(batch.next_obs).float()
+        actions = torch.from_numpy(batch.action).long()
+        rows = torch.arange(len(actions))
+        with torch.no_grad():
+            best = (self.online(next_obs) * self.support).sum(-1).argmax(1)   # double-Q: online picks
+            next_probs = self.target(next_obs)[rows, best]                      # target evaluates
+            target = project_distribution(next_probs, torch.from_numpy(batch.returns),
+                                          torch.from_numpy(batch.discount), self.support)
+        log_p = self.online(obs, log=True)[rows, actions]
+        per_sample = -(target * log_p).sum(1)
+        loss = (torch.from_numpy(batch.weights) * per_sample).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
+        self.optimizer.step()
+        self.replay.update_priorities(batch.idx, per_sample.detach().numpy())
+        self.updates += 1
+        self.last_loss = loss.item()
+        return self.last_loss
+
+    def deploy(self) -> None:
+        """theta_dep <- theta_onl (Alg. 1, line 7): an in-place parameter copy."""
+        with torch.no_grad():
+            for dep, onl in zip(self.deployed.parameters(), self.online.parameters()):
+                dep.copy_(onl)
+
+    # --- what the criteria read (Alg. 2) -------------------------------------------------------
+    def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
+        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()
+
+    def policy_difference(self, states: torch.Tensor) -> float:
+        """delta of the policy criterion: the fraction of states whose greedy actions differ."""
+        from ..criteria.functional import action_mismatch
+        with torch.inference_mode():
+            q_dep = (self.deployed(states) * self.support).sum(-1)
+            q_onl = (self.online(states) * self.support).sum(-1)
+        return action_mismatch(q_dep.argmax(1), q_onl.argmax(1))
+
+    def features(self, network: str, states: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
+        """f_dep(x) or f_onl(x) (network = "deployed" / "online") at the chosen layer."""
+        net = {"deployed": self.deployed, "online": self.online}[network]
+        with torch.inference_mode():
+            return net.features(states, layer)
+
+    def action_vector(self, action) -> np.ndarray:
+        """The action as it enters psi = [phi(x), a]: the scalar action index (SPEC §2)."""
+        return np.array([float(action)], dtype=np.float32)

@@ -1,0 +1,140 @@
+"""Frozen run configurations and the paper / quick / smoke presets per domain (paper App. B; SPEC §3–5).
+
+    cfg = make_config(env="gymic", criterion="feature", preset="paper", seed=0, sigma_f=0.98)
+
+An override reaches a run field, an agent field or a criterion parameter by its name (SPEC symbols:
+n, sigma_p, sigma_f, batch_size, recent, check, check_every, force_interval, hash_dim, eta, lam,
+bucket, statistic; the budget is total_steps, the warm-up learning_starts); an unknown name is an error.
+Taught in notebooks/02_gymic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from . import criteria
+from .agents.rainbow import RainbowConfig
+from .envs import domain_of
+from .errors import LsrlError
+
+AGENT_CONFIGS = {"rainbow": RainbowConfig}
+DOMAIN_AGENT = {"gymic": "rainbow"}
+
+PRESETS: dict[str, dict[str, dict]] = {
+    "gymic": {
+        # GYMIC paper budget: see `gymic_paper_budget` below for how it was chosen.
+        "paper": dict(total_steps=200_000, eval_every=10_000, eval_episodes=100,
+                      learning_starts=20_000, target_update=1_000),
+        # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
+        "quick": dict(total_steps=40_000, eval_every=5_000, eval_episodes=50,
+                      learning_starts=5_000, target_update=1_000, replay_capacity=100_000),
+        # Seconds per run: for tests and notebooks under CI. Small thresholds so that every
+        # criterion's mechanism fires within the budget.
+        "smoke": dict(total_steps=2_000, eval_every=1_000, eval_episodes=5, learning_starts=400,
+                      target_update=200, replay_capacity=5_000, n=100, batch_size=64, recent=1_000,
+                      force_interval=300),
+    },
+}
+
+CRITERION_DEFAULTS = {"gymic": {"feature": {"sigma_f": 0.97}, "policy": {"sigma_p": 0.5}}}
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything one run needs; `make_config` builds it, `train` runs it."""
+
+    env: str
+    """Environment name, e.g. "gymic"."""
+    criterion: str
+    """Switching criterion: none, fix, policy, feature, visitation or info."""
+    seed: int = 0
+    """Seeds the networks, replay, hashes, criterion batches and envs (one seed, one place)."""
+    preset: str = "paper"
+    """Which preset the values came from (paper, quick or smoke)."""
+    total_steps: int = 200_000
+    """K, the training budget in env steps."""
+    eval_every: int = 10_000
+    """Env steps between evaluations of the deployed policy."""
+    eval_episodes: int = 100
+    """Episodes per evaluation."""
+    torch_threads: int = 1
+    """Torch intra-op threads (1 is fastest for these small networks; leaves a core per run)."""
+    progress: bool = True
+    """Show a progress bar."""
+    algo: str = "rainbow"
+    """Agent: "rainbow" for discrete actions."""
+    agent: RainbowConfig = field(default_factory=RainbowConfig)
+    """The agent's hyper-parameters."""
+    criterion_params: dict = field(default_factory=dict)
+    """Parameters of the criterion by their SPEC names (defaults filled in)."""
+
+    def __post_init__(self):
+        for name in ("total_steps", "eval_every", "eval_episodes", "torch_threads"):
+            if int(getattr(self, name)) < 1:
+                raise LsrlError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        criteria.make(self.criterion, **self.criterion_params)  # validates names and ranges
+
+    def make_criterion(self):
+        return criteria.make(self.criterion, **self.criterion_params)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["criterion_params"] = dict(self.criterion_params)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Config":
+        d = dict(d)
+        d["agent"] = AGENT_CONFIGS[d.get("algo", "rainbow")](**d["agent"])
+        return cls(**d)
+
+
+RUN_FIELDS = tuple(f.name for f in dataclasses.fields(Config)
+                   if f.name not in ("env", "criterion", "seed", "preset", "algo", "agent", "criterion_params"))
+
+
+def _criterion_owner(name: str) -> list[str]:
+    return [c for c in criteria.available() if name in criteria.parameters(c)]
+
+
+def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "paper", seed: int = 0,
+                **overrides) -> Config:
+    """A frozen Config from a domain preset plus overrides by field name (see module docstring)."""
+    domain = domain_of(env)
+    criteria.get(criterion)
+    presets = PRESETS[domain]
+    if preset not in presets:
+        raise LsrlError(f"unknown preset {preset!r} for env {env!r}; choose one of {', '.join(presets)}")
+    algo = DOMAIN_AGENT[domain]
+    agent_cls = AGENT_CONFIGS[algo]
+    agent_fields = {f.name for f in dataclasses.fields(agent_cls)}
+    crit_fields = set(criteria.parameters(criterion))
+    run, agent, crit = {}, {}, dict(CRITERION_DEFAULTS.get(domain, {}).get(criterion, {}))
+
+    def place(name, value, strict):
+        if name in RUN_FIELDS:
+            run[name] = value
+        elif name in agent_fields:
+            agent[name] = value
+        elif name in crit_fields:
+            crit[name] = value
+        elif strict:
+            owners = _criterion_owner(name)
+            hint = (f"; {name!r} is a parameter of criterion {', '.join(map(repr, owners))}, not {criterion!r}"
+                    if owners else "")
+            raise LsrlError(
+                f"unknown config field {name!r}{hint}. Valid fields: run: {', '.join(RUN_FIELDS)}; "
+                f"agent: {', '.join(sorted(agent_fields))}; criterion {criterion!r}: "
+                f"{', '.join(sorted(crit_fields)) or 'none'}")
+
+    for name, value in presets[preset].items():
+        place(name, value, strict=False)  # a preset may tune parameters other criteria do not have
+    for name, value in overrides.items():
+        place(name, value, strict=True)
+    try:
+        agent_config = agent_cls(**agent)
+    except TypeError as e:
+        raise LsrlError(f"bad agent setting: {e}") from None
+    return Config(env=env.lower(), criterion=criterion, seed=int(seed), preset=preset, algo=algo,
+                  agent=agent_config, criterion_params=crit, **run)

@@ -1,0 +1,127 @@
+"""What every switching criterion sees and answers (paper Alg. 2, the J of Alg. 1; SPEC §2).
+
+A criterion is asked once per env step, after the online update (`decide`), with a `StepInfo`; it answers with a
+`Decision`. Adaptive criteria put the statistic they computed into the decision, and the loop keeps it
+as a trace, so a run can be replayed offline with other thresholds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import LsrlError
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """One env step k as the criterion sees it."""
+
+    step: int
+    """k: env steps taken so far, this one included (1-based)."""
+    h: int
+    """Episode timestep of the transition just taken (0 for the first action of an episode)."""
+    episode_end: bool
+    """Whether this step ended the episode (terminated or truncated)."""
+    obs: np.ndarray
+    """x_k: the (stacked) observation the deployed policy acted on."""
+    action: Any
+    """a_k: the action taken."""
+    updates_since_deploy: int
+    """Gradient updates of the online net since the last deployment (0: the two nets are equal)."""
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The criterion's answer: deploy or not, the statistic it saw, whether the deployment is forced."""
+
+    switch: bool
+    statistic: float | None = None
+    forced: bool = False
+
+
+NO_SWITCH = Decision(False)
+
+
+class Criterion:
+    """Base class: subclasses are dataclasses whose fields are their parameters (SPEC §2 names)."""
+
+    name: ClassVar[str]
+    adaptive: ClassVar[bool] = False  # whether it computes a statistic worth tracing
+
+    def bind(self, agent, rng: np.random.Generator) -> None:
+        """Attach to an agent before the run; draw any random projection from rng."""
+        self.agent = agent
+        self.rng = rng
+
+    def decide(self, t: StepInfo) -> Decision:
+        raise NotImplementedError(f"{type(self).__name__} must implement decide()")
+
+    def on_switch(self, step: int) -> None:
+        """Told after each real switch (a deployment that changed the deployed parameters)."""
+
+    def params(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def require(ok: bool, message: str) -> None:
+    """Raise the one clear error a bad parameter deserves."""
+    if not ok:
+        raise LsrlError(message)
+
+
+@dataclass
+class BatchCriterion(Criterion):
+    """Shared schedule of the policy and feature criteria: a batch B of recent states, checked on a schedule.
+
+    B is `batch_size` states drawn uniformly from the most recent `recent` transitions (Sec. 4.3,
+    "Hyper-parameter Selection"). With check="reset" the statistic is computed only when an episode
+    ends, and a deployment is forced after `force_interval` env steps without a check (the paper's
+    reset-checking, Sec. 4.3); with check="periodic" it is computed every `check_every` env steps.
+    """
+
+    batch_size: int = 512
+    """States in the batch B."""
+    recent: int = 10_000
+    """B is drawn from this many most recent transitions."""
+    check: str = "reset"
+    """When to compute the statistic: "reset" (at episode ends) or "periodic" (every check_every)."""
+    check_every: int = 32
+    """Env steps between checks when check="periodic"."""
+    force_interval: int = 10_000
+    """With check="reset": env steps without a reset after which a deployment is forced (0: never)."""
+
+    def __post_init__(self):
+        require(self.check in ("reset", "periodic"),
+                f"check must be 'reset' or 'periodic', got {self.check!r}")
+        for name in ("batch_size", "recent", "check_every"):
+            require(int(getattr(self, name)) >= 1, f"{name} must be a positive number of states/env steps, "
+                    f"got {getattr(self, name)}")
+        require(self.force_interval >= 0, f"force_interval must be >= 0 env steps (0 disables it), "
+                f"got {self.force_interval}")
+        self._last_check = 0
+
+    def statistic(self, states) -> float:
+        raise NotImplementedError(f"{type(self).__name__} must implement statistic()")
+
+    def triggered(self, value: float) -> bool:
+        raise NotImplementedError(f"{type(self).__name__} must implement triggered()")
+
+    def decide(self, t: StepInfo) -> Decision:
+        if self.check == "periodic":
+            due = t.step % self.check_every == 0
+        else:
+            due = t.episode_end
+            if not due and self.force_interval and t.step - self._last_check >= self.force_interval:
+                self._last_check = t.step
+                return Decision(True, forced=True)
+        if not due:
+            return NO_SWITCH
+        self._last_check = t.step
+        if t.updates_since_deploy == 0:  # the two networks are identical: nothing to measure
+            return NO_SWITCH
+        value = self.statistic(self.agent.recent_states(self.batch_size, self.recent, self.rng))
+        return Decision(self.triggered(value), statistic=value)

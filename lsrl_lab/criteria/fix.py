@@ -1,0 +1,24 @@
+"""FIX_n, the non-adaptive criterion: deploy when k mod n == 0 (Sec. 4.1, Alg. 2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .base import NO_SWITCH, Criterion, Decision, StepInfo, require
+from .registry import register
+
+
+@register
+@dataclass
+class Fix(Criterion):
+    """Switch every n env steps (the authors' older code counted n in updates; we count env steps)."""
+
+    name = "fix"
+    n: int = 1000
+    """Switching interval, in env steps."""
+
+    def __post_init__(self):
+        require(int(self.n) >= 1, f"n must be a positive number of env steps, got {self.n}")
+
+    def decide(self, t: StepInfo) -> Decision:
+        return Decision(True) if t.step % self.n == 0 else NO_SWITCH

@@ -1,0 +1,71 @@
+"""The maths of the switching criteria as pure functions (paper Sec. 4, Alg. 2; SPEC §2).
+
+Tests and exercises call these directly; the criterion classes only decide when to call them.
+Taught in notebooks/01_low_switching_cost_rl.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+
+def action_mismatch(actions_a, actions_b) -> float:
+    """delta of the discrete policy criterion: the fraction of states whose greedy actions differ."""
+    a, b = torch.as_tensor(actions_a), torch.as_tensor(actions_b)
+    if a.shape != b.shape or a.numel() == 0:
+        raise ValueError(f"need two equal, non-empty action batches, got {tuple(a.shape)} and {tuple(b.shape)}")
+    return float((a != b).float().mean())
+
+
+def cosine_similarity(f_a, f_b, eps: float = 1e-8) -> torch.Tensor:
+    """sim(x) = <f_a(x), f_b(x)> / (||f_a(x)|| ||f_b(x)||) for each row (Eq. 3).
+
+    A zero feature vector (all ReLUs off) has no direction; eps keeps it finite and makes its
+    similarity 0 with anything but itself, and 1 with itself (two zero vectors are identical).
+    """
+    f_a, f_b = torch.as_tensor(f_a, dtype=torch.float32), torch.as_tensor(f_b, dtype=torch.float32)
+    dot = (f_a * f_b).sum(-1)
+    norms = f_a.norm(dim=-1) * f_b.norm(dim=-1)
+    both_zero = (norms == 0) & (f_a == f_b).all(-1)
+    return torch.where(both_zero, torch.ones_like(dot), dot / norms.clamp_min(eps))
+
+
+def batch_similarity(f_a, f_b) -> float:
+    """sim(B): the mean cosine similarity over a batch of states (Eq. 4)."""
+    return float(cosine_similarity(f_a, f_b).mean())
+
+
+def gaussian_kl(mean_p, log_std_p, mean_q, log_std_q) -> torch.Tensor:
+    """KL(N(mean_p, std_p^2) || N(mean_q, std_q^2)) per dimension, for diagonal Gaussians (SPEC §2)."""
+    var_p, var_q = torch.exp(2 * log_std_p), torch.exp(2 * log_std_q)
+    return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2 * var_q) - 0.5
+
+
+def is_power_of(count: int, eta: int = 2) -> bool:
+    """True when count is in {1, eta, eta^2, ...}: the visitation criterion's trigger (Alg. 2)."""
+    if count < 1:
+        return False
+    while count % eta == 0:
+        count //= eta
+    return count == 1
+
+
+def min_eigenvalue(matrix: np.ndarray) -> float:
+    """lambda_min of a symmetric matrix by the symmetric eigen-solver (Sec. 4.4, info criterion)."""
+    return float(np.linalg.eigvalsh(matrix)[0])
+
+
+def log_det_plus_identity(matrix: np.ndarray) -> float:
+    """log det(matrix + I), the `statistic="det"` form of the info criterion."""
+    sign, logdet = np.linalg.slogdet(matrix + np.eye(len(matrix)))
+    if sign <= 0:
+        raise ValueError("matrix + I is not positive definite")
+    return float(logdet)
+
+
+def doubled(value: float, reference: float, statistic: str = "min_eig") -> bool:
+    """The doubling rule: lambda_min >= 2 x reference, or log det rising by >= ln 2."""
+    if statistic == "min_eig":
+        return value >= 2.0 * reference
+    return value - reference >= np.log(2.0)

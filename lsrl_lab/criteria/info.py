@@ -1,0 +1,99 @@
+"""Information-matrix switching: deploy when lambda_min(Lambda_h) doubles (Sec. 4.4, Alg. 2; SPEC §2).
+
+Lambda_h = lambda I + sum psi psi^T over the visits at episode timestep h, psi(x, a) = [phi(x), a] with
+phi(x) = sign(A g(x)). The reference for h is its value at the previous switch. Lambda_h only changes
+when h is visited, so the reference is taken lazily: on the first visit of h after a switch, the
+value cached at h's last visit is the value it had at that switch. An h never visited before the
+previous switch had Lambda_h = lambda I then, so its reference is stat(lambda I).
+
+The authors' code differs (offered as options): raw projection without the sign (signed=False),
+no lambda I (lam=0), buckets of 10 timesteps (bucket=10), a switch on every newly reached h
+(new_bucket_switch=True), and det(Lambda + I) doubling in the final MuJoCo runs (statistic="det").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..hashing import SimHash
+from .base import Criterion, Decision, StepInfo, require
+from .functional import doubled, log_det_plus_identity, min_eigenvalue
+from .registry import register
+
+STATISTICS = {"min_eig": min_eigenvalue, "det": log_det_plus_identity}
+
+
+@register
+@dataclass
+class Info(Criterion):
+    """The statistic traced is the growth factor since the reference: value/ref (min_eig) or det ratio."""
+
+    name = "info"
+    adaptive = True
+    lam: float = 1.0
+    """lambda of the lambda I regulariser."""
+    bucket: int = 1
+    """Episode timesteps per Lambda_h (1: one matrix per timestep)."""
+    statistic: str = "min_eig"
+    """"min_eig" (the paper: lambda_min doubles) or "det" (log det(Lambda_h + I) rises by ln 2)."""
+    hash_dim: int = 32
+    """k, the length of phi(x)."""
+    signed: bool = True
+    """phi = sign(A g(x)) (the paper); False uses the raw projection A g(x) (the authors' code)."""
+    new_bucket_switch: bool = False
+    """Also switch whenever a never-seen h is reached (the authors' code)."""
+
+    def __post_init__(self):
+        require(self.lam >= 0, f"lam must be >= 0, got {self.lam}")
+        require(int(self.bucket) >= 1, f"bucket must be a positive number of timesteps, got {self.bucket}")
+        require(self.statistic in STATISTICS,
+                f"statistic must be one of {', '.join(STATISTICS)}, got {self.statistic!r}")
+        require(1 <= self.hash_dim <= 63, f"hash_dim must be between 1 and 63, got {self.hash_dim}")
+
+    def bind(self, agent, rng) -> None:
+        super().bind(agent, rng)
+        self.hash = SimHash(agent.obs_dim, self.hash_dim, rng)
+        self.reset_matrices(self.hash_dim + agent.action_vector_dim)
+
+    def reset_matrices(self, dim: int) -> None:
+        """Start from Lambda_h = lambda I for every h (also used by the lessons without an agent)."""
+        self.dim = dim
+        self.matrices: dict[int, np.ndarray] = {}
+        self.value: dict[int, float] = {}      # stat(Lambda_h) as of h's last visit
+        self.reference: dict[int, float] = {}  # stat(Lambda_h) at the previous switch
+        self.seen_at: dict[int, int] = {}      # switches counted when h was last visited
+        self.switches = 0
+        self._fn = STATISTICS[self.statistic]
+        self._initial = self._fn(self.lam * np.eye(dim))
+
+    def psi(self, obs, action) -> np.ndarray:
+        phi = self.hash.signs(obs) if self.signed else self.hash.project(obs)
+        return np.concatenate([phi, self.agent.action_vector(action)]).astype(np.float64)
+
+    def observe_psi(self, h: int, psi: np.ndarray) -> Decision:
+        """Add psi psi^T to Lambda_h's bucket and apply the doubling rule against its lazy reference."""
+        b = h // self.bucket
+        new = b not in self.matrices
+        if new:
+            self.matrices[b] = self.lam * np.eye(self.dim)
+            self.value[b] = self.reference[b] = self._initial
+        elif self.seen_at[b] < self.switches:  # a switch since h's last visit: Lambda_h is as it was then
+            self.reference[b] = self.value[b]
+        self.seen_at[b] = self.switches
+        m = self.matrices[b]
+        m += np.outer(psi, psi)
+        v = self.value[b] = self._fn(m)
+        ref = self.reference[b]
+        if self.statistic == "min_eig":
+            growth = v / ref if ref > 0 else float("inf")
+        else:
+            growth = float(np.exp(v - ref))
+        return Decision(doubled(v, ref, self.statistic) or (new and self.new_bucket_switch), statistic=growth)
+
+    def decide(self, t: StepInfo) -> Decision:
+        return self.observe_psi(t.h, self.psi(t.obs, t.action))
+
+    def on_switch(self, step: int) -> None:
+        self.switches += 1

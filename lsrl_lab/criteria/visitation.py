@@ -1,0 +1,48 @@
+"""Visitation-based switching: deploy when n(phi(x_k), a_k) reaches 1, eta, eta^2, ... (Sec. 4.4, Alg. 2).
+
+phi(x) = sign(A g(x)) with k = 32 hyperplanes (Bai et al. 2019's doubling, on hashed states). For
+continuous actions [x; a] is hashed jointly with its own projection (the authors' SAC code).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..hashing import CountTable, SimHash
+from .base import Criterion, Decision, StepInfo, require
+from .functional import is_power_of
+from .registry import register
+
+
+@register
+@dataclass
+class Visitation(Criterion):
+    """Counts hashed state-action pairs; the count after incrementing is the statistic."""
+
+    name = "visitation"
+    adaptive = True
+    hash_dim: int = 32
+    """k, bits of the SimHash of the state."""
+    eta: int = 2
+    """Base of the exponential trigger: counts 1, eta, eta^2, ... switch."""
+
+    def __post_init__(self):
+        require(1 <= self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
+        require(int(self.eta) == self.eta and self.eta >= 2, f"eta must be an integer >= 2, got {self.eta}")
+
+    def bind(self, agent, rng) -> None:
+        super().bind(agent, rng)
+        joint = 0 if agent.discrete else agent.action_vector_dim
+        self.hash = SimHash(agent.obs_dim + joint, self.hash_dim, rng)
+        self.counts = CountTable()
+
+    def key(self, obs, action):
+        if self.agent.discrete:
+            return self.hash.key(obs), int(action)
+        return self.hash.key(np.concatenate([np.ravel(obs), np.ravel(action)]))
+
+    def decide(self, t: StepInfo) -> Decision:
+        n = self.counts.visit(self.key(t.obs, t.action))
+        return Decision(is_power_of(n, self.eta), statistic=float(n))

@@ -1,0 +1,285 @@
+"""Running experiments: `train(config)`, run folders written atomically, loading and comparing runs (SPEC §5).
+
+A run folder holds config.json (the config plus library versions and git commit), eval_curve.csv,
+episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check) and
+summary.json. It is built in a temporary sibling folder and renamed into place only when complete,
+so a crash or Ctrl-C never leaves a half-written run. Taught in notebooks/02_gymic and 06_rsi_and_results.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from .config import Config
+from .envs import make_env
+from .errors import LsrlError
+from .loop import run as run_loop
+
+__all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "compare", "summarize",
+           "format_table"]
+
+
+@dataclass
+class RunResult:
+    """One run's record; arrays are numpy, steps are env steps."""
+
+    config: Config
+    switch_steps: np.ndarray
+    """Env step of each switch (the cost curve is their running count)."""
+    switch_forced: np.ndarray
+    """Whether each switch was forced (feature/policy reset-checking on a long episode)."""
+    switch_statistic: np.ndarray
+    """The statistic the criterion saw at each switch (nan where it computes none)."""
+    eval_curve: np.ndarray
+    """(N, 2): env step, mean return of the deployed policy."""
+    episode_returns: np.ndarray
+    """(M, 2): env step at which a training episode ended, its return."""
+    trace: np.ndarray
+    """(T, 2): env step, statistic at every check of an adaptive criterion."""
+    updates: int = 0
+    """Gradient updates of the online network."""
+    wall_time: float = 0.0
+    """Seconds spent in the training loop."""
+    versions: dict = field(default_factory=dict)
+    """lsrl_lab, torch, gymnasium, numpy versions, python, git commit."""
+
+    @property
+    def switching_cost(self) -> int:
+        """C_switch (Eq. 1)."""
+        return int(len(self.switch_steps))
+
+    @property
+    def final_reward(self) -> float:
+        """R of RSI: mean evaluation return over the last 10% of training (SPEC §5)."""
+        return metrics.last_fraction_mean(self.eval_curve[:, 0], self.eval_curve[:, 1],
+                                          total_steps=self.config.total_steps)
+
+    def cost_curve(self, steps) -> np.ndarray:
+        """Switching cost reached by each env step in `steps`."""
+        return np.searchsorted(self.switch_steps, np.asarray(steps), side="right")
+
+    def summary(self) -> dict:
+        return {"env": self.config.env, "criterion": self.config.criterion, "seed": self.config.seed,
+                "total_steps": self.config.total_steps, "switching_cost": self.switching_cost,
+                "forced_switches": int(np.sum(self.switch_forced)), "final_reward": self.final_reward,
+                "updates": self.updates, "wall_time_s": round(self.wall_time, 2),
+                "sps": round(self.config.total_steps / self.wall_time, 1) if self.wall_time else None}
+
+
+def versions() -> dict:
+    """What a result needs to be traced: library versions, Python, and the git commit if any."""
+    import gymnasium
+    import torch
+
+    from . import __version__
+    out = {"lsrl_lab": __version__, "torch": torch.__version__, "gymnasium": gymnasium.__version__,
+           "numpy": np.__version__, "python": platform.python_version()}
+    try:
+        out["git_commit"] = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
+            text=True, timeout=5).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        out["git_commit"] = None
+    return out
+
+
+def build_agent(config: Config, env):
+    """The agent the config names, sized for env's frames and actions."""
+    from .agents.rainbow import RainbowAgent
+    agents = {"rainbow": RainbowAgent}
+    return agents[config.algo](config.agent, env.observation_space.shape, env.action_space.n,
+                               total_steps=config.total_steps, seed=config.seed,
+                               frame_dtype=env.observation_space.dtype)
+
+
+def train(config: Config, run_dir: str | os.PathLike | None = None) -> RunResult:
+    """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given."""
+    import torch
+    from tqdm.auto import tqdm
+
+    if not isinstance(config, Config):
+        raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
+    torch.set_num_threads(config.torch_threads)
+    env, eval_env = make_env(config.env), make_env(config.env)
+    agent = build_agent(config, env)
+    bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
+               unit="step", disable=not config.progress, leave=False)
+    try:
+        out = run_loop(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
+                       eval_every=config.eval_every, eval_episodes=config.eval_episodes,
+                       seed=config.seed, progress=bar)
+    finally:
+        bar.close()
+    log = out.switches
+    result = RunResult(
+        config=config, switch_steps=np.asarray(log.steps, dtype=np.int64),
+        switch_forced=np.asarray(log.forced, dtype=bool),
+        switch_statistic=np.array([np.nan if s is None else s for s in log.statistic], dtype=np.float64),
+        eval_curve=out.eval_curve, episode_returns=out.episode_returns,
+        trace=np.column_stack([np.asarray(log.trace_steps, dtype=np.float64),
+                               np.asarray(log.trace_values, dtype=np.float64)]).reshape(-1, 2),
+        updates=out.updates, wall_time=out.wall_time, versions=versions())
+    if run_dir is not None:
+        save_run(result, run_dir)
+    return result
+
+
+# --- run folders ----------------------------------------------------------------------------------
+def _csv_text(header, rows) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
+    """Write the run folder atomically: built beside the target, renamed into place when complete."""
+    final = Path(run_dir)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+    try:
+        files = {
+            "config.json": json.dumps({"config": result.config.to_dict(), "versions": result.versions},
+                                      indent=2),
+            "eval_curve.csv": _csv_text(["step", "mean_return"],
+                                        [(int(s), r) for s, r in result.eval_curve]),
+            "episode_returns.csv": _csv_text(["step", "return"],
+                                             [(int(s), r) for s, r in result.episode_returns]),
+            "switches.csv": _csv_text(["step", "forced", "statistic"],
+                                      zip(result.switch_steps.tolist(), result.switch_forced.astype(int).tolist(),
+                                          ["" if np.isnan(s) else s for s in result.switch_statistic])),
+            "summary.json": json.dumps(result.summary(), indent=2),
+        }
+        for name, text in files.items():
+            (tmp / name).write_text(text)
+        np.savez_compressed(tmp / "trace.npz", step=result.trace[:, 0].astype(np.int64),
+                            statistic=result.trace[:, 1])
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return final
+
+
+def _read_csv(path: Path, columns: int) -> np.ndarray:
+    rows = list(csv.reader(path.read_text().splitlines()))[1:]
+    return np.array([[float(v) if v != "" else np.nan for v in r] for r in rows],
+                    dtype=np.float64).reshape(-1, columns)
+
+
+def load_run(run_dir: str | os.PathLike) -> RunResult:
+    """Read a run folder back; a missing or corrupt file gives one error saying what to do."""
+    d = Path(run_dir)
+    if not d.is_dir():
+        raise LsrlError(f"no run folder at {d}; run `lsrl-lab run` or `lsrl-lab compare` to create one")
+    try:
+        meta = json.loads((d / "config.json").read_text())
+        config = Config.from_dict(meta["config"])
+        switches = _read_csv(d / "switches.csv", 3)
+        with np.load(d / "trace.npz") as z:
+            trace = np.column_stack([z["step"].astype(np.float64), z["statistic"]]).reshape(-1, 2)
+        summary = json.loads((d / "summary.json").read_text())
+        result = RunResult(
+            config=config, switch_steps=switches[:, 0].astype(np.int64),
+            switch_forced=switches[:, 1].astype(bool), switch_statistic=switches[:, 2],
+            eval_curve=_read_csv(d / "eval_curve.csv", 2),
+            episode_returns=_read_csv(d / "episode_returns.csv", 2), trace=trace,
+            updates=int(summary["updates"]), wall_time=float(summary["wall_time_s"]),
+            versions=meta.get("versions", {}))
+    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as e:
+        raise LsrlError(f"run folder {d} is incomplete or corrupt ({type(e).__name__}: {e}); "
+                        f"delete it and rerun that run") from None
+    if result.switching_cost != summary.get("switching_cost"):
+        raise LsrlError(f"run folder {d} is inconsistent (switches.csv disagrees with summary.json); "
+                        f"delete it and rerun that run")
+    return result
+
+
+def load_runs(root: str | os.PathLike) -> list[RunResult]:
+    """Every complete run folder under root (those with a summary.json), sorted by path."""
+    root = Path(root)
+    if not root.is_dir():
+        raise LsrlError(f"no results folder at {root}")
+    return [load_run(p.parent) for p in sorted(root.rglob("summary.json"))
+            if not p.parent.name.startswith(".")]
+
+
+# --- comparisons ----------------------------------------------------------------------------------
+def _train_job(args):
+    config, run_dir = args
+    return train(config, run_dir)
+
+
+def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1) -> list[RunResult]:
+    """Train several configs (e.g. criteria x seeds), `jobs` at a time in separate processes."""
+    from tqdm.auto import tqdm
+
+    dirs = [None if out_dir is None else Path(out_dir) / f"{c.criterion}-seed{c.seed}" for c in configs]
+    if jobs <= 1:
+        return [train(c, d) for c, d in zip(configs, dirs)]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    quiet = [dataclasses.replace(c, progress=False) for c in configs]
+    results = [None] * len(configs)
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(_train_job, (c, d)): i for i, (c, d) in enumerate(zip(quiet, dirs))}
+        with tqdm(total=len(configs), desc="runs", unit="run") as bar:
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                r = results[futures[fut]]
+                bar.set_postfix_str(f"{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
+                bar.update(1)
+    return results
+
+
+def summarize(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
+    """One row per criterion: seed-averaged R and C, and RSI under both conventions for C-hat (SPEC §1).
+
+    RSI (none-run) uses the measured cost of the reference run; RSI (env-steps) uses K minus the
+    warm-up, the paper's GYMIC/MuJoCo convention.
+    """
+    by_crit: dict[str, list[RunResult]] = {}
+    for r in results:
+        by_crit.setdefault(r.config.criterion, []).append(r)
+    if reference not in by_crit:
+        raise LsrlError(f"RSI needs the {reference!r} runs as its reference; include criterion {reference!r}")
+    ref = by_crit[reference]
+    ref_reward = float(np.mean([r.final_reward for r in ref]))
+    ref_cost = float(np.mean([r.switching_cost for r in ref]))
+    env_steps = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in ref]))
+    rows = []
+    for crit, runs in by_crit.items():
+        reward = float(np.mean([r.final_reward for r in runs]))
+        cost = float(np.mean([r.switching_cost for r in runs]))
+        rows.append({"criterion": crit, "seeds": len(runs), "reward": reward,
+                     "reward_std": float(np.std([r.final_reward for r in runs])), "cost": cost,
+                     "rsi": metrics.rsi(reward, cost, ref_reward, ref_cost, sigma=sigma),
+                     "rsi_env_steps": metrics.rsi(reward, cost, ref_reward, env_steps, sigma=sigma)})
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """The RSI table as aligned text."""
+    head = f"{'criterion':<11} {'seeds':>5} {'reward (last 10%)':>18} {'switching cost':>15} " \
+           f"{'RSI':>6} {'RSI (C=K)':>10}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['criterion']:<11} {r['seeds']:>5} {r['reward']:>11.2f} ± {r['reward_std']:<4.2f} "
+                     f"{r['cost']:>15.1f} {r['rsi']:>6.2f} {r['rsi_env_steps']:>10.2f}")
+    return "\n".join(lines)
