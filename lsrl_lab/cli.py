@@ -1,0 +1,111 @@
+"""The `lsrl-lab` command line: `run` one env x criterion x seed, `compare` several (Fig. 1 + RSI table).
+
+    lsrl-lab run --env gymic --criterion feature --preset smoke
+    lsrl-lab compare --env gymic --preset quick --seeds 0 --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import LsrlError
+
+
+def _value(text: str):
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
+def _overrides(pairs) -> dict:
+    out = {}
+    for pair in pairs or []:
+        if "=" not in pair:
+            raise LsrlError(f"--set takes name=value, got {pair!r}")
+        name, value = pair.split("=", 1)
+        out[name.strip()] = _value(value.strip())
+    return out
+
+
+def _parser() -> argparse.ArgumentParser:
+    from . import criteria
+    p = argparse.ArgumentParser(prog="lsrl-lab", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--env", default="gymic", help="environment (default: gymic)")
+    common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
+                        help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000")
+
+    r = sub.add_parser("run", parents=[common], help="train one env x criterion x seed")
+    r.add_argument("--criterion", required=True, help=f"one of {', '.join(criteria.available())}")
+    r.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+
+    c = sub.add_parser("compare", parents=[common], help="several criteria x seeds, then Fig. 1 and the RSI table")
+    c.add_argument("--criteria", default=",".join(criteria.available()),
+                   help="comma-separated criteria (default: all six)")
+    c.add_argument("--preset", default="quick", help="paper, quick or smoke (default: quick)")
+    c.add_argument("--seeds", type=int, nargs="+", default=[0])
+    c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
+    c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
+    return p
+
+
+def cmd_run(args) -> int:
+    from .config import make_config
+    from .experiment import train
+    cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
+    run_dir = Path(args.out) / f"{cfg.env}-{cfg.criterion}-{cfg.preset}-seed{cfg.seed}"
+    result = train(cfg, run_dir)
+    s = result.summary()
+    print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
+          f"final reward {s['final_reward']:.2f}, {s['sps']} env steps/s")
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .config import make_config
+    from .experiment import compare, format_table, summarize
+    from .plots import plot_comparison
+    names = [n.strip() for n in args.criteria.split(",") if n.strip()]
+    overrides = _overrides(args.set)
+    configs = [make_config(args.env, n, preset=args.preset, seed=s, **overrides) for n in names for s in args.seeds]
+    out = Path(args.out or f"runs/compare-{configs[0].env}-{args.preset}")
+    if args.jobs < 1:
+        raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
+    results = compare(configs, out, jobs=args.jobs)
+    table = format_table(summarize(results)) if "none" in names else None
+    figure = out / "comparison.png"
+    plot_comparison(results, figure, title=f"{configs[0].env}: {len(args.seeds)} seed(s), "
+                                            f"{configs[0].total_steps:,} env steps")
+    if table:
+        print(table)
+        (out / "rsi_table.txt").write_text(table + "\n")
+    else:
+        print("(no RSI table: it needs the 'none' runs as its reference)")
+    print(f"figure: {figure}\nrun folders: {out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": cmd_run, "compare": cmd_compare}[args.command](args)
+    except LsrlError as e:
+        print(f"lsrl-lab: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lsrl-lab: interrupted; finished run folders are kept, unfinished ones were not written",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
