@@ -2,6 +2,7 @@
 
     lsrl-lab run --env gymic --criterion feature --preset smoke
     lsrl-lab compare --env gymic --preset quick --seeds 0 --jobs 2
+    lsrl-lab exercises build | check
 """
 
 from __future__ import annotations
@@ -54,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--seeds", type=int, nargs="+", default=[0])
     c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
+
+    e = sub.add_parser("exercises", help="generate exercises/ from solutions/, or check it is up to date")
+    e.add_argument("action", choices=["build", "check"])
+    e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
+    e.add_argument("--exercises", default="exercises", help="exercises folder (default: exercises)")
     return p
 
 
@@ -94,10 +100,24 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_exercises(args) -> int:
+    from . import course
+    if args.action == "build":
+        written = course.build(args.solutions, args.exercises)
+        print(f"wrote {len(written)} exercise files to {args.exercises}/")
+        return 0
+    stale = course.check(args.solutions, args.exercises)
+    if stale:
+        print("exercises are stale (run `lsrl-lab exercises build`):\n  " + "\n  ".join(map(str, stale)))
+        return 1
+    print(f"{args.exercises}/ is up to date with {args.solutions}/")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "compare": cmd_compare}[args.command](args)
+        return {"run": cmd_run, "compare": cmd_compare, "exercises": cmd_exercises}[args.command](args)
     except LsrlError as e:
         print(f"lsrl-lab: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,46 @@
+"""The course notebooks: every py:percent lesson and its .ipynb twin agree, and committed notebooks are clean."""
+
+from pathlib import Path
+
+import jupytext
+import nbformat
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDERS = ("notebooks", "solutions", "exercises")
+SCRIPTS = sorted(p for d in FOLDERS for p in (ROOT / d).glob("*.py"))
+NOTEBOOKS = sorted(p for d in FOLDERS for p in (ROOT / d).glob("*.ipynb"))
+
+
+def _cells(nb):
+    return [(c.cell_type, c.source.strip()) for c in nb.cells]
+
+
+def test_there_are_lessons():
+    assert (ROOT / "notebooks").is_dir() and any((ROOT / "notebooks").glob("*.py"))
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_pair_has_not_drifted(script):
+    twin = script.with_suffix(".ipynb")
+    assert twin.exists(), f"{script.name} has no .ipynb twin; run `jupytext --sync {script}`"
+    from_py = jupytext.read(script)
+    from_ipynb = nbformat.read(twin, as_version=4)
+    assert _cells(from_py) == _cells(from_ipynb), (
+        f"{script.name} and {twin.name} have drifted; run `jupytext --sync` on the one you edited")
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_committed_notebook_has_no_outputs(notebook):
+    nb = nbformat.read(notebook, as_version=4)
+    assert notebook.with_suffix(".py").exists(), f"{notebook.name} has no paired .py"
+    dirty = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and (c.outputs or c.execution_count)]
+    assert not dirty, f"{notebook.name} carries outputs in cells {dirty}; clear them before committing"
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_first_code_cell_is_the_budget_cell(notebook):
+    nb = nbformat.read(notebook, as_version=4)
+    first = next(c for c in nb.cells if c.cell_type == "code")
+    assert "parameters" in first.metadata.get("tags", []), f"{notebook.name}: first code cell must be tagged 'parameters'"
+    assert "LSRL_SMOKE" in first.source, f"{notebook.name}: the budget cell must read LSRL_SMOKE"
