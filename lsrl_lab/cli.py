@@ -104,7 +104,7 @@ def cmd_exercises(args) -> int:
     from . import course
     if args.action == "build":
         written = course.build(args.solutions, args.exercises)
-        print(f"wrote {len(written)} exercise files to {args.exercises}/")
+        print(f"{len(written)} exercise files up to date in {args.exercises}/")
         return 0
     stale = course.check(args.solutions, args.exercises)
     if stale:

@@ -1,0 +1,88 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Exercise 2 — RSI, the benchmark's score
+#
+# **From the paper:** Sec. 5.2 "Evaluation Metric", Eq. 2 (and Appendix C for its variants).
+# **Wall time:** about 5 s.
+#
+# **Objectives**
+# 1. Implement the Reward-threshold Switching Improvement of a criterion J.
+# 2. Get the two details right that decide most scores: negative rewards and "no improvement".
+# 3. Reproduce the paper's GYMIC row of Table 1 from switching-cost ratios.
+#
+# A criterion is good when it keeps the reward of unconstrained RL ("None": reward R̂, switching cost
+# Ĉ) while switching far less. RSI scores exactly that:
+#
+# $$ RSI(J) = \mathbb{1}\left[R_J > \left(1 - \mathrm{sign}(\hat R)\,\sigma\right)\hat R\right]
+#             \cdot \ln\left(\max\left(\frac{\hat C}{C_J},\ 1\right)\right), \qquad \sigma = 0.2. $$
+#
+# - The indicator asks "did J lose at most a fraction σ of the reward?". It is **strict** (>).
+#   With a negative R̂ the threshold becomes (1 + σ)·R̂: still "at most σ worse".
+# - ln is the natural log. A criterion that switches *more* than None scores 0, not a negative number.
+# - In this exercise costs are always at least one switch. (The library's `lsrl_lab.metrics.rsi`
+#   also floors a zero cost at one switch; see its docstring.)
+
+# %% tags=["parameters"]
+import os
+
+LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+CASES = 20 if LSRL_SMOKE else 300  # random cases for the check (edge cases are always run)
+
+# %%
+import math
+
+import numpy as np
+
+from lsrl_lab import checks
+
+# %%
+def rsi(reward: float, cost: float, ref_reward: float, ref_cost: float, sigma: float = 0.2) -> float:
+    """RSI of Eq. 2: reward R_J and cost C_J of criterion J against the reference R^ and C^ of None."""
+    ### BEGIN SOLUTION
+    ### HINT: first the indicator with np.sign(ref_reward), then ln(max(ref_cost / cost, 1))
+    threshold = (1 - np.sign(ref_reward) * sigma) * ref_reward
+    if not reward > threshold:
+        return 0.0
+    return math.log(max(ref_cost / cost, 1.0))
+    ### END SOLUTION
+
+
+# %%
+checks.check_rsi(rsi, cases=CASES)
+
+# %% [markdown]
+# ## The paper's GYMIC row
+#
+# Table 1 reports RSI for GYMIC; every criterion there kept the reward (the patient outcomes of a
+# random policy are already good), so RSI is just ln of the switching-cost ratio Ĉ/C_J. The ratios
+# below are read off the no-log RSI table of Appendix C.1.
+
+# %%
+paper = {"Feature": (15152, 9.63), "Policy": (64, 4.16), "Info": (7210, 8.88), "FIX_1000": (1000, 6.91)}
+for name, (ratio, table_1) in paper.items():
+    mine = rsi(reward=13.0, cost=1.0, ref_reward=13.0, ref_cost=float(ratio))
+    print(f"{name:<9} C^/C = {ratio:>6}  your RSI = {mine:.2f}  Table 1: {table_1}")
+
+# %% [markdown]
+# ## Try this
+#
+# - Visitation scores 0 on GYMIC although it kept the reward. What does that say about its cost?
+# - Sweep σ from 0.0 to 0.9 for a criterion with R_J = 10, R̂ = 13 (Appendix C.2): where does its
+#   RSI jump from 0 to ln(Ĉ/C_J)? Compare with `lsrl_lab.metrics.sigma_sweep`.
+# - The paper's tables mix two conventions for Ĉ: the measured cost of the None run and the number of
+#   env steps after learning starts. Which one makes every criterion look better, and by how much for
+#   Rainbow, which updates once every 4 env steps?

@@ -1,0 +1,141 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Exercise 3 — Visitation-based switching with SimHash
+#
+# **From the paper:** Sec. 4.4 "Visitation-based Switching" and Algorithm 2 (after Bai et al. 2019).
+# **Wall time:** about 10 s.
+#
+# **Objectives**
+# 1. Hash a high-dimensional state into a short code with a random projection, φ(x) = sign(A·g(x)).
+# 2. Write the trigger "the count just reached 1, 2, 4, 8, …".
+# 3. Put both together into the visitation criterion and watch its switches thin out exponentially.
+#
+# Tabular theory switches when the visit count n(x, a) of some state-action pair reaches a power of
+# two; the number of switches then grows only logarithmically with the number of visits. States are
+# continuous here, so the paper counts *hashed* states: A is a fixed k×D matrix with N(0, 1) entries
+# (k = 32), g flattens x into a D-vector, and states whose projections have the same signs share a
+# count. The library's version: `lsrl_lab/hashing.py` (SimHash) and `lsrl_lab/criteria/visitation.py`.
+
+# %% tags=["parameters"]
+import os
+
+LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+CASES = 5 if LSRL_SMOKE else 40       # random cases (streams) per check
+DEMO_STEPS = 2_000 if LSRL_SMOKE else 20_000  # length of the demo stream, in env steps
+
+# %%
+import numpy as np
+
+from lsrl_lab import checks
+
+# %% [markdown]
+# ## 1. φ(x) = sign(A · g(x))
+#
+# Return a float vector of k entries, each +1 or −1. `x` can have any shape (4 stacked GYMIC states
+# are (4, 46); Atari frames are uint8): g flattens it. A projection that is exactly 0 counts as +1
+# (note that `np.sign(0)` is 0).
+
+# %%
+def phi(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """SimHash code of state x: the signs (+1/-1) of A @ g(x), with g the flatten function."""
+    ### BEGIN SOLUTION
+    ### HINT: flatten x with np.ravel, project with A @ ..., then np.where(... >= 0, 1.0, -1.0)
+    projection = A @ np.ravel(x).astype(np.float32)
+    return np.where(projection >= 0, 1.0, -1.0)
+    ### END SOLUTION
+
+
+# %%
+checks.check_visitation(phi=phi, cases=CASES)
+
+# %% [markdown]
+# ## 2. The trigger: n ∈ {1, 2, 4, 8, …}
+#
+# n is the count *after* incrementing, so a first visit (n = 1) triggers. Zero is not in the set.
+
+# %%
+def is_switch_count(n: int) -> bool:
+    """True when the visit count n is a power of two (1, 2, 4, 8, ...)."""
+    ### BEGIN SOLUTION
+    ### HINT: a power of two has exactly one bit set; or halve n while it is even
+    return n >= 1 and n & (n - 1) == 0
+    ### END SOLUTION
+
+
+# %%
+checks.check_visitation(is_switch_count=is_switch_count)
+
+# %% [markdown]
+# ## 3. The criterion
+#
+# `VisitationCounter(A)` keeps one count per hashed pair (φ(x), a) (discrete actions: a is an int).
+# `visit(obs, action)` increments that count and returns whether the criterion says "switch" now.
+# The key must be hashable: a tuple or `bytes` of the signs works.
+
+# %%
+class VisitationCounter:
+    """The visitation criterion of Algorithm 2 on SimHash codes of the states."""
+
+    def __init__(self, A: np.ndarray):
+        ### BEGIN SOLUTION
+        ### HINT: keep A, and a dict from hashed pair to visit count
+        self.A = A
+        self.counts = {}
+        ### END SOLUTION
+
+    def visit(self, obs: np.ndarray, action: int) -> bool:
+        """Count (phi(obs), action) once more; True when that count just reached 1, 2, 4, 8, ..."""
+        ### BEGIN SOLUTION
+        ### HINT: a dict keyed on the hashed pair: phi as bytes or a tuple, the action as an int
+        key = (phi(self.A, obs).tobytes(), int(action))
+        self.counts[key] = self.counts.get(key, 0) + 1
+        return is_switch_count(self.counts[key])
+        ### END SOLUTION
+
+
+# %%
+checks.check_visitation(counter=VisitationCounter, cases=CASES)
+
+# %% [markdown]
+# ## How often does it switch?
+#
+# A stream of states that jitter around 5 prototypes (noise of size `NOISE` per feature), with 25
+# actions as on GYMIC. Count the switches your criterion asks for as the stream grows: each new
+# hashed pair costs one switch, and each known pair only log2 of its visits.
+
+# %%
+NOISE = 0.05
+rng = np.random.default_rng(0)
+A = rng.standard_normal((32, 4 * 46))
+counter = VisitationCounter(A)
+prototypes = rng.standard_normal((5, 4 * 46))
+switches = 0
+for k in range(1, DEMO_STEPS + 1):
+    obs = prototypes[rng.integers(5)] + NOISE * rng.standard_normal(4 * 46)
+    switches += counter.visit(obs, int(rng.integers(25)))
+    if k in (DEMO_STEPS // 100, DEMO_STEPS // 10, DEMO_STEPS):
+        print(f"after {k:>6} env steps: {switches:>5} switches, {len(counter.counts):>5} hashed pairs seen")
+
+# %% [markdown]
+# ## Try this
+#
+# - Set `NOISE = 0.3`: almost every state gets a new code, and the criterion switches nearly as often
+#   as None. Now lower k (the rows of A) to 8: fewer codes, fewer switches, but coarser counts.
+# - Atari frames are 4 × 84 × 84 = 28,224 numbers per state. Is a new code per state likely there?
+# - On GYMIC the paper found Visitation about as costly as None (RSI 0). Explain why from the demo.
+# - The authors' SAC code hashed [x; a] jointly for continuous actions. Why can't a continuous action
+#   be a dictionary key the way an action index can?

@@ -1,0 +1,130 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Exercise 4 — Switching when the information matrix doubles
+#
+# **From the paper:** Sec. 4.4 "Information-matrix-based Switching" and Algorithm 2 (after Ruan et al.
+# 2020, Gao et al. 2021). **Wall time:** about 10 s.
+#
+# **Objectives**
+# 1. Keep one information matrix Λ_h per episode timestep h.
+# 2. Switch when its least eigenvalue has doubled since the previous switch.
+# 3. Do it *lazily*: never loop over all h at a switch.
+#
+# Linear-MDP theory measures how much an agent knows at timestep h by the covariance of the features
+# it has seen there,
+#
+# $$ \Lambda_h = \lambda I + \sum_{\text{visits of } h} \psi(x_h, a_h)\, \psi(x_h, a_h)^\top,
+#    \qquad \psi(x, a) = [\phi(x), a], $$
+#
+# with φ the SimHash signs of Exercise 3 and a the action index. The paper switches when
+# λ_min(Λ_h) ≥ 2 × λ_min of Λ_h *as it stood at the previous switch* (of any timestep's making).
+#
+# **The lazy reference.** Λ_h only changes when h is visited. So the value of Λ_h at the last switch
+# is simply its value after its last visit *before* that switch. Keep, for each h, the value after its
+# last visit and the number of switches seen at that visit: on the next visit, if a switch happened
+# in between, that cached value becomes the reference. An h never visited before the previous switch
+# had Λ_h = λI then, so its reference is λ. The library's version is `lsrl_lab/criteria/info.py`.
+
+# %% tags=["parameters"]
+import os
+
+LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+CASES = 5 if LSRL_SMOKE else 40  # random psi streams for the check
+DEMO_EPISODES = 200 if LSRL_SMOKE else 2_000
+
+# %%
+import numpy as np
+
+from lsrl_lab import checks
+from lsrl_lab.criteria.functional import min_eigenvalue  # lambda_min by the symmetric eigen-solver
+
+# %% [markdown]
+# ## The criterion
+#
+# `InfoSwitch(dim, lam)` starts from Λ_h = λI (dim × dim) for every h. `observe(h, psi)` adds ψψᵀ to
+# Λ_h and returns whether to switch; the loop calls `on_switch()` after every switch. Use
+# `min_eigenvalue` (imported above) for λ_min.
+
+# %%
+class InfoSwitch:
+    """The information-matrix criterion: switch when lambda_min(Lambda_h) doubles since the last switch."""
+
+    def __init__(self, dim: int, lam: float = 1.0):
+        ### BEGIN SOLUTION
+        ### HINT: dicts keyed by h: Lambda_h, its lambda_min after the last visit, its reference, and the switches counted at that visit; plus a switch counter
+        self.dim, self.lam = dim, lam
+        self.matrices = {}   # h -> Lambda_h
+        self.value = {}      # h -> lambda_min(Lambda_h) after its last visit
+        self.reference = {}  # h -> lambda_min(Lambda_h) at the previous switch
+        self.seen_at = {}    # h -> switches counted at its last visit
+        self.switches = 0
+        ### END SOLUTION
+
+    def observe(self, h: int, psi: np.ndarray) -> bool:
+        """Add psi psi^T to Lambda_h; True when lambda_min(Lambda_h) >= 2 x its value at the previous switch."""
+        ### BEGIN SOLUTION
+        ### HINT: on the first visit of h start from lam * I (reference lam); later, if a switch came since h's last visit, its cached value is the reference
+        if h not in self.matrices:
+            self.matrices[h] = self.lam * np.eye(self.dim)
+            self.value[h] = self.reference[h] = self.lam
+        elif self.seen_at[h] < self.switches:  # Lambda_h is unchanged since that switch
+            self.reference[h] = self.value[h]
+        self.seen_at[h] = self.switches
+        self.matrices[h] += np.outer(psi, psi)
+        self.value[h] = min_eigenvalue(self.matrices[h])
+        return self.value[h] >= 2 * self.reference[h]
+        ### END SOLUTION
+
+    def on_switch(self) -> None:
+        """Told after every switch."""
+        ### BEGIN SOLUTION
+        ### HINT: count the switch; observe() compares that count with each h's last visit
+        self.switches += 1
+        ### END SOLUTION
+
+
+# %%
+checks.check_info(InfoSwitch, cases=CASES)
+
+# %% [markdown]
+# ## How often does it switch?
+#
+# Episodes of 10 steps, ψ = [32 random signs, action index in 0..24] (dim 33). λ_min can only grow
+# once Λ_h has seen about dim independent directions, and each doubling then needs about twice as
+# many visits as the one before, so switches should come ever more rarely.
+
+# %%
+rng = np.random.default_rng(0)
+criterion = InfoSwitch(dim=33, lam=1.0)
+switch_episodes = []
+for episode in range(DEMO_EPISODES):
+    for h in range(10):
+        psi = np.concatenate([rng.choice([-1.0, 1.0], 32), [float(rng.integers(25))]])
+        if criterion.observe(h, psi):
+            criterion.on_switch()
+            switch_episodes.append(episode)
+print(f"{len(switch_episodes)} switches in {DEMO_EPISODES} episodes, at episodes {switch_episodes[:12]}...")
+
+# %% [markdown]
+# ## Try this
+#
+# - The action index enters ψ raw (0..24) while φ is ±1. Which direction of Λ_h grows fastest, and
+#   which eigenvalue is then the bottleneck? Try scaling the action to [0, 1].
+# - Replace λ_min by log det(Λ_h + I) rising by ln 2 (`statistic="det"` in the library). Does it
+#   switch more or less often here? The paper says the determinant "can be particularly inaccurate".
+# - The authors' code also switched on every newly reached h (`new_bucket_switch=True`): on Atari,
+#   with episodes of thousands of steps, what would that cost?

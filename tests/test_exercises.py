@@ -1,0 +1,280 @@
+"""The exercise layer: exercises/ is generated from solutions/ (lsrl_lab.course) and checks itself (lsrl_lab.checks).
+
+Solutions must pass their checks; untouched exercises must fail every check with "not implemented
+yet"; build/check must notice edits on either side. The solution notebooks also run under nbmake:
+`LSRL_SMOKE=1 python -m pytest --nbmake solutions`.
+"""
+
+import json
+import runpy
+import shutil
+from pathlib import Path
+
+import jupytext
+import pytest
+
+from lsrl_lab import checks, course
+from lsrl_lab.errors import LsrlError
+
+ROOT = Path(__file__).resolve().parents[1]
+SOLUTIONS = sorted(p for p in (ROOT / "solutions").glob("*.py") if not p.name.startswith("_"))
+NAMES = [p.stem for p in SOLUTIONS]
+
+
+@pytest.fixture
+def smoke(monkeypatch, tmp_path):
+    """Run notebook code the way nbmake does under CI: smoke budgets, a scratch working folder."""
+    monkeypatch.setenv("LSRL_SMOKE", "1")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.fixture
+def course_copy(tmp_path):
+    """A scratch copy of solutions/ with its exercises built."""
+    shutil.copytree(ROOT / "solutions", tmp_path / "solutions")
+    course.build(tmp_path / "solutions", tmp_path / "exercises")
+    return tmp_path / "solutions", tmp_path / "exercises"
+
+
+def _check_calls(path: Path) -> int:
+    """How many checks a notebook calls (in its code cells)."""
+    return sum(c.source.count("checks.check_") for c in jupytext.read(path).cells if c.cell_type == "code")
+
+
+# --- the committed files --------------------------------------------------------------------------
+
+
+def test_there_are_five_exercises():
+    assert {"ex01_fix_and_feature", "ex02_rsi", "ex03_visitation", "ex04_info_matrix",
+            "ex05_silent_bug"} <= set(NAMES)
+
+
+def test_exercises_are_up_to_date():
+    assert course.check(ROOT / "solutions", ROOT / "exercises") == [], \
+        "exercises/ is stale: run `lsrl-lab exercises build`"
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
+def test_solution_notebook_twin_is_current(solution):
+    assert course.notebook_is_current(solution), \
+        f"{solution.with_suffix('.ipynb').name} is stale: run course.sync_notebook('{solution}')"
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
+def test_solution_layout(solution):
+    """Budget cell first (tagged parameters, reads LSRL_SMOKE), wall time stated, checks called."""
+    nb = jupytext.read(solution)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert "parameters" in code[0].metadata.get("tags", [])
+    assert 'LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"' in code[0].source
+    text = solution.read_text(encoding="utf-8")
+    assert "Wall time:** about" in text and "Try this" in text
+    assert course.BEGIN in text and _check_calls(solution) >= 1
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
+def test_solution_passes_its_checks(solution, smoke, capsys):
+    runpy.run_path(str(solution), run_name="__main__")
+    passed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("✓ ")]
+    assert len(passed) == _check_calls(solution), passed
+    assert all(" cases pass" in line for line in passed)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_untouched_exercise_fails_every_check(name, smoke):
+    """Run the exercise cell by cell: every check cell says "not implemented yet"; nothing else breaks."""
+    nb = jupytext.read(ROOT / "exercises" / f"{name}.py")
+    namespace = {"__name__": "__main__"}
+    failed_checks = 0
+    for i, cell in enumerate(c for c in nb.cells if c.cell_type == "code"):
+        try:
+            exec(compile(cell.source, f"{name}:cell{i}", "exec"), namespace)
+        except AssertionError as e:
+            assert "checks.check_" in cell.source, f"cell {i} failed an assertion outside a check: {e}"
+            assert "not implemented yet" in str(e), str(e)
+            failed_checks += 1
+        except NotImplementedError:
+            assert "checks.check_" not in cell.source  # demos that call a stub may raise it
+        else:
+            assert "checks.check_" not in cell.source, f"check cell {i} passed on the untouched exercise"
+    assert failed_checks >= 1
+
+
+def test_silent_bug_check_catches_the_bug(smoke):
+    namespace = runpy.run_path(str(ROOT / "solutions" / "ex05_silent_bug.py"), run_name="__main__")
+    with pytest.raises(AssertionError, match="deployed changed"):
+        checks.check_silent_bug(namespace["buggy_deploy"])
+    with pytest.raises(AssertionError, match="distinct from online"):
+        checks.check_silent_bug(lambda deployed, online: online)
+
+
+# --- the checks themselves -----------------------------------------------------------------------
+
+
+def test_a_failing_check_names_input_expected_got_and_seed():
+    def off_by_one(k, n):
+        return (k + 1) % n == 0
+
+    with pytest.raises(AssertionError) as first:
+        checks.check_fix(off_by_one, seed=123)
+    message = str(first.value)
+    assert "should_switch(k=" in message and "expected" in message and "got" in message
+    assert "seed=123" in message
+    with pytest.raises(AssertionError) as again:  # the seed replays the same failure
+        checks.check_fix(off_by_one, seed=123)
+    assert str(again.value) == message
+
+
+def test_a_check_reports_a_crash_against_its_input():
+    def crashes(reward, cost, ref_reward, ref_cost, sigma=0.2):
+        raise ZeroDivisionError("oops")
+
+    with pytest.raises(AssertionError, match=r"rsi\(reward=.*raised ZeroDivisionError"):
+        checks.check_rsi(crashes)
+
+
+def test_check_visitation_needs_something_to_check():
+    with pytest.raises(TypeError):
+        checks.check_visitation()
+
+
+# --- build and check -----------------------------------------------------------------------------
+
+
+def test_clear_solutions_keeps_indentation_and_uses_the_hint():
+    text = ("# %%\n"
+            "def f(x):\n"
+            "    \"\"\"Doc.\"\"\"\n"
+            "    ### BEGIN SOLUTION\n"
+            "    ### HINT: add one\n"
+            "    return x + 1\n"
+            "    ### END SOLUTION\n"
+            "\n"
+            "### BEGIN SOLUTION\n"
+            "y = 2\n"
+            "### END SOLUTION\n")
+    out = course.clear_solutions(text)
+    assert "return x + 1" not in out and "y = 2" not in out and "###" not in out
+    assert '    raise NotImplementedError("Exercise: add one")\n' in out
+    assert f'\nraise NotImplementedError("Exercise: {course.DEFAULT_HINT}")\n' in out
+    assert '    """Doc."""\n' in out
+
+
+@pytest.mark.parametrize("text, line, words", [
+    ("x = 1\n    ### END SOLUTION\n", 2, "without a matching"),
+    ("### BEGIN SOLUTION\nx = 1\n", 1, "never closed"),
+    ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION\n", 2, "inside the region"),
+    ("# %%\n### BEGIN SOLUTION\n# %%\nx = 1\n### END SOLUTION\n", 3, "cell boundary"),
+    ("### HINT: lost\n", 1, "outside a solution region"),
+    ("### BEGIN SOLUTIONS\n", 1, "malformed marker"),
+])
+def test_unbalanced_markers_raise_with_file_and_line(text, line, words):
+    with pytest.raises(LsrlError, match=f"ex.py:{line}: .*{words}"):
+        course.clear_solutions(text, source="ex.py")
+
+
+def test_build_writes_nothing_when_a_solution_is_broken(tmp_path):
+    (tmp_path / "solutions").mkdir()
+    (tmp_path / "solutions" / "a_good.py").write_text("# %%\nx = 1\n")
+    (tmp_path / "solutions" / "b_bad.py").write_text("# %%\ndef f():\n    ### BEGIN SOLUTION\n    return 1\n")
+    with pytest.raises(LsrlError, match=r"b_bad\.py:3"):
+        course.build(tmp_path / "solutions", tmp_path / "exercises")
+    assert not (tmp_path / "exercises").exists() or not any((tmp_path / "exercises").iterdir())
+
+
+def test_missing_solutions_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(LsrlError, match="solutions folder .* not found"):
+        course.build(tmp_path / "nowhere", tmp_path / "exercises")
+    with pytest.raises(LsrlError, match="not found"):
+        course.check(tmp_path / "nowhere", tmp_path / "exercises")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(LsrlError, match="no solution files"):
+        course.check(tmp_path / "empty", tmp_path / "exercises")
+
+
+def test_build_makes_py_and_ipynb_twins_without_outputs(course_copy):
+    solutions, exercises = course_copy
+    for name in NAMES:
+        py, nb = exercises / f"{name}.py", exercises / f"{name}.ipynb"
+        assert py.exists() and nb.exists()
+        assert "### BEGIN SOLUTION" not in py.read_text() and "NotImplementedError" in py.read_text()
+        cells = json.loads(nb.read_text())["cells"]
+        assert all(not c.get("outputs") and c.get("execution_count") is None
+                   for c in cells if c["cell_type"] == "code")
+        first_code = next(c for c in cells if c["cell_type"] == "code")
+        assert "parameters" in first_code["metadata"]["tags"]
+    assert course.check(solutions, exercises) == []
+
+
+def test_build_is_idempotent_and_leaves_current_files_alone(course_copy):
+    solutions, exercises = course_copy
+    before = {p: p.stat().st_mtime_ns for p in exercises.iterdir()}
+    course.build(solutions, exercises)
+    assert {p: p.stat().st_mtime_ns for p in exercises.iterdir()} == before
+
+
+def test_editing_a_solution_and_rebuilding_updates_its_exercise(course_copy):
+    solutions, exercises = course_copy
+    solution = solutions / "ex02_rsi.py"
+    text = solution.read_text()
+    edited = text.replace("### HINT: first the indicator", "### HINT: start with the indicator", 1)
+    assert edited != text
+    solution.write_text(edited)
+    stale = course.check(solutions, exercises)
+    assert sorted(stale) == sorted([f"{exercises / 'ex02_rsi.py'} (stale)", f"{exercises / 'ex02_rsi.ipynb'} (stale)"])
+    course.build(solutions, exercises)
+    assert course.check(solutions, exercises) == []
+    assert "Exercise: start with the indicator" in (exercises / "ex02_rsi.py").read_text()
+    assert "Exercise: start with the indicator" in (exercises / "ex02_rsi.ipynb").read_text()
+
+
+def test_hand_edits_to_an_exercise_are_caught(course_copy):
+    solutions, exercises = course_copy
+    py = exercises / "ex01_fix_and_feature.py"
+    py.write_text(py.read_text().replace('raise NotImplementedError("Exercise: one line with the modulo operator")',
+                                         "return k % n == 0"))
+    nb_path = exercises / "ex03_visitation.ipynb"
+    nb = json.loads(nb_path.read_text())
+    nb["cells"][0]["source"] = ["a hand edit"]
+    nb_path.write_text(json.dumps(nb))
+    assert sorted(course.check(solutions, exercises)) == sorted([f"{py} (stale)", f"{nb_path} (stale)"])
+    course.build(solutions, exercises)
+    assert course.check(solutions, exercises) == []
+
+
+def test_an_exercise_notebook_with_outputs_is_stale(course_copy):
+    solutions, exercises = course_copy
+    nb_path = exercises / "ex02_rsi.ipynb"
+    nb = json.loads(nb_path.read_text())
+    code = next(c for c in nb["cells"] if c["cell_type"] == "code")
+    code["outputs"] = [{"output_type": "stream", "name": "stdout", "text": ["hi\n"]}]
+    code["execution_count"] = 1
+    nb_path.write_text(json.dumps(nb))
+    assert course.check(solutions, exercises) == [f"{nb_path} (stale)"]
+
+
+def test_missing_and_extra_exercises(course_copy):
+    solutions, exercises = course_copy
+    (exercises / "ex04_info_matrix.ipynb").unlink()
+    (exercises / "my_notes.py").write_text("# %%\nprint('mine')\n")
+    shutil.copy(exercises / "ex02_rsi.py", exercises / "ex99_removed.py")  # a generated orphan
+    problems = course.check(solutions, exercises)
+    assert f"{exercises / 'ex04_info_matrix.ipynb'} (missing)" in problems
+    assert any(p.startswith(f"{exercises / 'my_notes.py'} (extra") for p in problems)
+    assert any(p.startswith(f"{exercises / 'ex99_removed.py'} (extra") for p in problems)
+    course.build(solutions, exercises)
+    assert not (exercises / "ex99_removed.py").exists()  # generated orphans go, hand-made files stay
+    assert course.check(solutions, exercises) == [f"{exercises / 'my_notes.py'} (extra: no "
+                                                  f"{solutions / 'my_notes.py'})"]
+
+
+def test_solution_only_cells_are_dropped(tmp_path):
+    (tmp_path / "solutions").mkdir()
+    (tmp_path / "solutions" / "ex.py").write_text(
+        '# %% tags=["parameters"]\nN = 1\n\n# %% tags=["solution-only"]\nprint("the answer")\n\n'
+        "# %%\ndef f():\n    ### BEGIN SOLUTION\n    return 42\n    ### END SOLUTION\n")
+    course.build(tmp_path / "solutions", tmp_path / "exercises")
+    text = (tmp_path / "exercises" / "ex.py").read_text()
+    assert "the answer" not in text and "return 42" not in text and "N = 1" in text
+    assert course.check(tmp_path / "solutions", tmp_path / "exercises") == []
