@@ -17,6 +17,7 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -168,12 +169,17 @@ def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
             (tmp / name).write_text(text)
         np.savez_compressed(tmp / "trace.npz", step=result.trace[:, 0].astype(np.int64),
                             statistic=result.trace[:, 1])
-        if final.exists():
-            shutil.rmtree(final)
+        tmp.chmod(0o755)  # mkdtemp makes it owner-only
+        old = None
+        if final.exists():  # keep the old run until the new one is in place
+            old = final.with_name(f".{final.name}.old-{os.getpid()}")
+            os.replace(final, old)
         os.replace(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
     return final
 
 
@@ -202,7 +208,7 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
             episode_returns=_read_csv(d / "episode_returns.csv", 2), trace=trace,
             updates=int(summary["updates"]), wall_time=float(summary["wall_time_s"]),
             versions=meta.get("versions", {}))
-    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as e:
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as e:
         raise LsrlError(f"run folder {d} is incomplete or corrupt ({type(e).__name__}: {e}); "
                         f"delete it and rerun that run") from None
     if result.switching_cost != summary.get("switching_cost"):

@@ -73,6 +73,11 @@ def require(ok: bool, message: str) -> None:
         raise LsrlError(message)
 
 
+def is_count(value, minimum: int = 1) -> bool:
+    """An integer (not a bool, not 2.5) of at least `minimum`: env steps, states, timesteps."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= minimum
+
+
 @dataclass
 class BatchCriterion(Criterion):
     """Shared schedule of the policy and feature criteria: a batch B of recent states, checked on a schedule.
@@ -98,10 +103,10 @@ class BatchCriterion(Criterion):
         require(self.check in ("reset", "periodic"),
                 f"check must be 'reset' or 'periodic', got {self.check!r}")
         for name in ("batch_size", "recent", "check_every"):
-            require(int(getattr(self, name)) >= 1, f"{name} must be a positive number of states/env steps, "
-                    f"got {getattr(self, name)}")
-        require(self.force_interval >= 0, f"force_interval must be >= 0 env steps (0 disables it), "
-                f"got {self.force_interval}")
+            require(is_count(getattr(self, name)), f"{name} must be a positive integer (states / env steps), "
+                    f"got {getattr(self, name)!r}")
+        require(is_count(self.force_interval, 0), f"force_interval must be >= 0 env steps, an integer "
+                f"(0 disables it), got {self.force_interval!r}")
         self._last_check = 0
 
     def statistic(self, states) -> float:

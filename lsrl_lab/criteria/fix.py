@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import NO_SWITCH, Criterion, Decision, StepInfo, require
+from .base import NO_SWITCH, Criterion, Decision, StepInfo, is_count, require
 from .registry import register
 
 
@@ -18,7 +18,7 @@ class Fix(Criterion):
     """Switching interval, in env steps."""
 
     def __post_init__(self):
-        require(int(self.n) >= 1, f"n must be a positive number of env steps, got {self.n}")
+        require(is_count(self.n), f"n must be a positive integer number of env steps, got {self.n!r}")
 
     def decide(self, t: StepInfo) -> Decision:
         return Decision(True) if t.step % self.n == 0 else NO_SWITCH

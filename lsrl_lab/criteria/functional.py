@@ -64,8 +64,18 @@ def log_det_plus_identity(matrix: np.ndarray) -> float:
     return float(logdet)
 
 
+DOUBLING_TOL = 1e-12  # relative slack so that an exact doubling counts despite solver round-off
+NEAR_ZERO = 1e-12
+
+
 def doubled(value: float, reference: float, statistic: str = "min_eig") -> bool:
-    """The doubling rule: lambda_min >= 2 x reference, or log det rising by >= ln 2."""
+    """The (inclusive) doubling rule: lambda_min >= 2 x reference, or log det rising by >= ln 2.
+
+    A min-eigenvalue reference of 0 (possible only with lam=0, the authors'-code option) doubles
+    as soon as the matrix becomes non-singular.
+    """
     if statistic == "min_eig":
-        return value >= 2.0 * reference
-    return value - reference >= np.log(2.0)
+        if reference <= NEAR_ZERO:
+            return bool(value > NEAR_ZERO)
+        return bool(value >= 2.0 * reference * (1 - DOUBLING_TOL))
+    return bool(value - reference >= np.log(2.0) - DOUBLING_TOL)

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hashing import SimHash
-from .base import Criterion, Decision, StepInfo, require
-from .functional import doubled, log_det_plus_identity, min_eigenvalue
+from .base import Criterion, Decision, StepInfo, is_count, require
+from .functional import NEAR_ZERO, doubled, log_det_plus_identity, min_eigenvalue
 from .registry import register
 
 STATISTICS = {"min_eig": min_eigenvalue, "det": log_det_plus_identity}
@@ -47,10 +47,10 @@ class Info(Criterion):
 
     def __post_init__(self):
         require(self.lam >= 0, f"lam must be >= 0, got {self.lam}")
-        require(int(self.bucket) >= 1, f"bucket must be a positive number of timesteps, got {self.bucket}")
+        require(is_count(self.bucket), f"bucket must be a positive integer number of timesteps, got {self.bucket!r}")
         require(self.statistic in STATISTICS,
                 f"statistic must be one of {', '.join(STATISTICS)}, got {self.statistic!r}")
-        require(1 <= self.hash_dim <= 63, f"hash_dim must be between 1 and 63, got {self.hash_dim}")
+        require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be an integer from 1 to 63, got {self.hash_dim!r}")
 
     def bind(self, agent, rng) -> None:
         super().bind(agent, rng)
@@ -87,7 +87,7 @@ class Info(Criterion):
         v = self.value[b] = self._fn(m)
         ref = self.reference[b]
         if self.statistic == "min_eig":
-            growth = v / ref if ref > 0 else float("inf")
+            growth = v / ref if ref > NEAR_ZERO else float("inf")
         else:
             growth = float(np.exp(v - ref))
         return Decision(doubled(v, ref, self.statistic) or (new and self.new_bucket_switch), statistic=growth)

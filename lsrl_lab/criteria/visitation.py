@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hashing import CountTable, SimHash
-from .base import Criterion, Decision, StepInfo, require
+from .base import Criterion, Decision, StepInfo, is_count, require
 from .functional import is_power_of
 from .registry import register
 
@@ -29,8 +29,8 @@ class Visitation(Criterion):
     """Base of the exponential trigger: counts 1, eta, eta^2, ... switch."""
 
     def __post_init__(self):
-        require(1 <= self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
-        require(int(self.eta) == self.eta and self.eta >= 2, f"eta must be an integer >= 2, got {self.eta}")
+        require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
+        require(is_count(self.eta, 2), f"eta must be an integer >= 2, got {self.eta}")
 
     def bind(self, agent, rng) -> None:
         super().bind(agent, rng)
