@@ -29,8 +29,8 @@ PRESETS: dict[str, dict[str, dict]] = {
         # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
         "quick": dict(total_steps=40_000, eval_every=5_000, eval_episodes=50,
                       learning_starts=5_000, target_update=1_000, replay_capacity=100_000),
-        # Seconds per run: for tests and notebooks under CI. Small thresholds so that every
-        # criterion's mechanism fires within the budget.
+        # Seconds per run, for tests and notebooks under CI: a short warm-up, FIX_100 and small
+        # batches so that the criteria switch within 2K env steps.
         "smoke": dict(total_steps=2_000, eval_every=1_000, eval_episodes=5, learning_starts=400,
                       target_update=200, replay_capacity=5_000, n=100, batch_size=64, recent=1_000,
                       force_interval=300),

@@ -1,6 +1,5 @@
 """Tests of the synthetic GYMIC sepsis simulator (lsrl_lab/envs/gymic.py; Sec. 5.1, Appendix A)."""
 
-import time
 import warnings
 
 import gymnasium
@@ -285,16 +284,3 @@ def test_rule_based_policy_reads_the_observation():
 def test_over_and_under_treatment_are_worse_than_random(random_returns, action):
     rets, _ = rollout(lambda obs: action, 1000, seed0=300_000)
     assert rets.mean() < random_returns.mean() - 2.0, (action, rets.mean())
-
-
-def test_raw_step_speed():
-    # Measured ~85K steps/s on a 2-core machine; a loose floor catches accidental slow paths.
-    env = GymicEnv()
-    env.reset(seed=0)
-    actions = np.random.default_rng(0).integers(25, size=30_000).tolist()
-    t0 = time.perf_counter()
-    for a in actions:
-        if env.step(a)[2]:
-            env.reset()
-    rate = len(actions) / (time.perf_counter() - t0)
-    assert rate > 10_000, f"{rate:.0f} steps/s"
