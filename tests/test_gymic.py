@@ -21,9 +21,7 @@ from lsrl_lab.envs.gymic import (
     to_physical,
 )
 
-GYMIC_ID = "lsrl_lab/GYMIC-v0"
-if GYMIC_ID not in gymnasium.registry:  # lsrl_lab.envs normally does this; keep the test standalone
-    gymnasium.register(id=GYMIC_ID, entry_point="lsrl_lab.envs.gymic:GymicEnv")
+GYMIC_ID = "lsrl_lab/GYMIC-v0"  # registered by importing lsrl_lab
 
 ORIGINAL_FEATURES = [
     "ALBUMIN", "ANION GAP", "BANDS", "BICARBONATE", "BILIRUBIN", "BUN", "CHLORIDE", "CREATININE",
