@@ -1,7 +1,7 @@
 """The maths of the switching criteria as pure functions (paper Sec. 4, Alg. 2; SPEC §2).
 
 Tests and exercises call these directly; the criterion classes only decide when to call them.
-Taught in notebooks/01_low_switching_cost_rl.
+Taught in notebooks/01_low_switching_cost_rl (and 05_representation_theorem for the cosine similarity).
 """
 
 from __future__ import annotations
