@@ -1,0 +1,62 @@
+"""The `lsrl-lab` command line: one clear line for bad input, run folders and the comparison outputs."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from lsrl_lab.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_exercises_are_up_to_date_via_the_cli(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["exercises", "check"]) == 0, capsys.readouterr().out
+    assert "up to date" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--criterion", "bogus"], "unknown criterion 'bogus'; choose one of none, fix"),
+    (["run", "--criterion", "feature", "--set", "sigma_f=1.5"], "sigma_f must lie in [0, 1]"),
+    (["run", "--criterion", "fix", "--set", "n=-5"], "n must be a positive integer"),
+    (["run", "--criterion", "fix", "--set", "sigma_f=0.5"], "'sigma_f' is a parameter of criterion 'feature'"),
+    (["run", "--criterion", "fix", "--env", "pong"], "unknown env 'pong'; choose one of"),
+    (["run", "--criterion", "fix", "--set", "oops"], "--set takes name=value"),
+    (["compare", "--criteria", "none,fix", "--jobs", "0", "--preset", "smoke"], "--jobs must be >= 1"),
+])
+def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
+    assert not any(tmp_path.iterdir()), "bad input must leave nothing behind"
+
+
+def test_run_writes_a_complete_run_folder(tmp_path, capsys):
+    assert main(["run", "--criterion", "fix", "--preset", "smoke", "--out", str(tmp_path),
+                 "--set", "total_steps=600", "learning_starts=200", "progress=false"]) == 0
+    folder = tmp_path / "gymic-fix-smoke-seed0"
+    names = {p.name for p in folder.iterdir()}
+    assert names == {"config.json", "eval_curve.csv", "episode_returns.csv", "switches.csv", "trace.npz",
+                     "summary.json"}
+    meta = json.loads((folder / "config.json").read_text())
+    assert meta["config"]["total_steps"] == 600 and meta["config"]["agent"]["learning_starts"] == 200
+    assert {"lsrl_lab", "torch", "gymnasium", "numpy", "git_commit"} <= set(meta["versions"])
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["switching_cost"] == 4  # FIX_100 after warm-up 200: env steps 300, 400, 500, 600
+    assert "switching cost 4" in capsys.readouterr().out
+
+
+def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),
+                 "--set", "total_steps=800", "learning_starts=200", "progress=false"]) == 0
+    printed = capsys.readouterr().out
+    assert "criterion" in printed and "RSI" in printed
+    rows = [line.split()[0] for line in printed.splitlines()[2:4]]
+    assert rows == ["none", "fix"]
+    assert (out / "comparison.png").stat().st_size > 10_000
+    assert (out / "rsi_table.txt").read_text().strip() in printed
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["fix-seed0", "none-seed0"]
