@@ -23,8 +23,12 @@ DOMAIN_AGENT = {"gymic": "rainbow"}
 
 PRESETS: dict[str, dict[str, dict]] = {
     "gymic": {
-        # GYMIC paper budget: see `gymic_paper_budget` below for how it was chosen.
-        "paper": dict(total_steps=200_000, eval_every=10_000, eval_episodes=100,
+        # GYMIC paper budget (the paper gives none): the smallest at which None's evaluation curve
+        # has clearly plateaued on this simulator. Measured: None, 2 seeds x 400K env steps, eval
+        # every 10K over 100 episodes: the seed-mean return rises from 12.75 at step 0 to 14.25 at
+        # 40K, then stays in [13.65, 15.0] (mean 14.6) at every eval from 60K to 400K. 100K env steps
+        # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin.
+        "paper": dict(total_steps=100_000, eval_every=10_000, eval_episodes=100,
                       learning_starts=20_000, target_update=1_000),
         # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
         "quick": dict(total_steps=40_000, eval_every=5_000, eval_episodes=50,
@@ -52,7 +56,7 @@ class Config:
     """Seeds the networks, replay, hashes, criterion batches and envs (one seed, one place)."""
     preset: str = "paper"
     """Which preset the values came from (paper, quick or smoke)."""
-    total_steps: int = 200_000
+    total_steps: int = 100_000
     """K, the training budget in env steps."""
     eval_every: int = 10_000
     """Env steps between evaluations of the deployed policy."""
