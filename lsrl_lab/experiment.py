@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics
+from . import criteria, metrics
 from .config import Config
 from .envs import make_env
 from .errors import LsrlError
@@ -269,8 +269,9 @@ def summarize(results: list[RunResult], reference: str = "none", sigma: float = 
     ref_reward = float(np.mean([r.final_reward for r in ref]))
     ref_cost = float(np.mean([r.switching_cost for r in ref]))
     env_steps = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in ref]))
+    order = {name: i for i, name in enumerate(criteria.available())}  # the paper's order
     rows = []
-    for crit, runs in by_crit.items():
+    for crit, runs in sorted(by_crit.items(), key=lambda item: order.get(item[0], len(order))):
         reward = float(np.mean([r.final_reward for r in runs]))
         cost = float(np.mean([r.switching_cost for r in runs]))
         rows.append({"criterion": crit, "seeds": len(runs), "reward": reward,

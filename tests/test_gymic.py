@@ -17,6 +17,7 @@ from lsrl_lab.envs.gymic import (
     GymicEnv,
     decode_action,
     encode_action,
+    rollout,
     rule_based_policy,
     to_physical,
 )
@@ -34,22 +35,6 @@ ORIGINAL_FEATURES = [
 F = {name: i for i, name in enumerate(ORIGINAL_FEATURES)}
 
 N_CAL = 4000  # episodes per calibration estimate: standard error ~0.1 on the mean return
-
-
-def rollout(policy, n_episodes, seed0, env=None):
-    """Returns, lengths of n_episodes episodes; episode i is reset with seed seed0 + i."""
-    env = env or GymicEnv()
-    rets, lens = np.zeros(n_episodes), np.zeros(n_episodes, dtype=int)
-    for i in range(n_episodes):
-        obs, _ = env.reset(seed=seed0 + i)
-        done, ret, t = False, 0.0, 0
-        while not done:
-            obs, r, term, trunc, _ = env.step(policy(obs))
-            ret += r
-            t += 1
-            done = term or trunc
-        rets[i], lens[i] = ret, t
-    return rets, lens
 
 
 def random_policy(seed):

@@ -95,6 +95,7 @@ import numpy as np
 from gymnasium import spaces
 
 __all__ = [
+    "rollout",
     "FEATURE_NAMES",
     "N_FEATURES",
     "N_ACTIONS",
@@ -525,3 +526,21 @@ def rule_based_policy(obs: np.ndarray) -> int:
         iv = 2
     vaso = 0 if mbp >= 70.0 else 1 if mbp >= 65.0 else 2 if mbp >= 60.0 else 3 if mbp >= 55.0 else 4
     return encode_action(iv, vaso)
+
+
+def rollout(policy, episodes: int, seed0: int = 0, env: GymicEnv | None = None):
+    """Returns and lengths of `episodes` episodes of policy(obs) -> action; episode i is reset with seed0 + i.
+
+    For plain (non-learning) policies such as `rule_based_policy`; taught in notebooks/02_gymic.
+    """
+    env = env or GymicEnv()
+    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=int)
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed0 + i)
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy(obs))
+            returns[i] += reward
+            lengths[i] += 1
+            done = terminated or truncated
+    return returns, lengths

@@ -1,0 +1,359 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 06 · From run folders to the paper's tables: RSI two ways, the σ sweep, no-log RSI, t-tests
+#
+# Lesson 02 trained Rainbow on GYMIC under the six criteria and printed one RSI table. This lesson
+# takes that table apart. It starts from the run folders on disk, rebuilds every number of the
+# paper's result tables from them — Table 1 (RSI), appendix C.1 (RSI without the log), appendix C.2
+# (RSI for σ_RSI = 0 … 0.9) and the pairwise t-tests of Sec. 5.3 — and shows why the paper's own
+# tables are not all on the same scale.
+#
+# **Objectives.** After this lesson you can
+# 1. read run folders back with `load_runs` and turn them into per-run and per-criterion tables
+#    with plain Python;
+# 2. compute RSI (Eq. 2) with either reference cost Ĉ — the measured cost of the None run, or K env
+#    steps after the warm-up — and predict the difference, ln of their ratio;
+# 3. explain why the paper's Atari RSIs are not on the same scale as its GYMIC and MuJoCo ones, and
+#    reproduce the paper's GYMIC row from its cost ratios;
+# 4. run the σ sweep (App. C.2) and the no-log variant (App. C.1) and say what each shows;
+# 5. compute and read the Welch t-test p-value matrix on switching costs.
+#
+# **Prerequisites.** Lesson 01 (RSI, Eq. 2); lesson 02 (the GYMIC runs) helps but is not required.
+#
+# **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 45–90 s (preset `smoke`, 2 seeds — a t-test
+# needs two runs per criterion; measured 45–52 s on a busy 2-core machine). The full version runs the
+# paper's protocol (preset `paper`, six criteria, 3 seeds, two at a time): **about an hour** if it
+# has to train (the cell before training prints an estimate for your preset, extrapolated by env
+# steps from a smoke run timed here — lesson 02 explains why that extrapolation is good to ~10%;
+# measured cross-check on a busy 2-core machine: ≈ 590 env steps/s per run once learning has
+# started, ≈ 2.8 min per 100K env steps), and about 10 s if lesson 02's full run
+# already left its folders in `runs/lessons-gymic-paper/` — then they are loaded, not retrained.
+#
+# **Library modules used** (read them beside this notebook):
+#
+# | what | module |
+# |---|---|
+# | `compare`, `load_runs`, `summarize`, `format_table`, run folders | [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | `rsi`, `rsi_table`, `sigma_sweep`, `welch_pvalues`, `last_fraction_mean`, `domain_average` | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
+# | presets and `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
+# | criterion labels (None, FIX_n, …) | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
+
+# %% tags=["parameters"]
+import os
+
+LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+
+CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+if LSRL_SMOKE:
+    PRESET = "smoke"          # 2K env steps per run: seconds
+    SEEDS = (0, 1)            # two runs per criterion: the least a t-test accepts
+    JOBS = 2
+else:
+    PRESET = "paper"          # the paper's protocol
+    SEEDS = (0, 1, 2)
+    JOBS = 2
+print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: preset {PRESET!r}, seeds {SEEDS}, jobs {JOBS};",
+      "about 45-90 s on a 2-core CPU" if LSRL_SMOKE else
+      "about an hour on a 2-core CPU if it must train (estimate printed before training), seconds if "
+      "lesson 02's runs are there")
+
+# %%
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import lsrl_lab
+from lsrl_lab import experiment, metrics, plots
+
+# %matplotlib inline
+
+# %% [markdown]
+# ## 1. Run folders
+#
+# `experiment.compare` trains each config and writes one folder per run, atomically (built beside the
+# target and renamed into place only when complete, so an interrupted run leaves nothing
+# half-written). The smoke run trains into a temporary folder. The full run uses
+# `runs/lessons-gymic-paper/`, lesson 02's folder: if it already holds runs with exactly these
+# configs they are loaded instead of retrained.
+
+# %%
+configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s, progress=False)
+           for c in CRITERIA for s in SEEDS]
+RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-06-")) if LSRL_SMOKE else Path("..") / "runs" / "lessons-gymic-paper"
+found = experiment.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
+if all(any(r.config == c for r in found) for c in configs):
+    print(f"{len(configs)} runs with these configs are already in {RUN_DIR}: loading, not training")
+else:
+    probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0,
+                                                progress=False))
+    sps = probe.config.total_steps / probe.wall_time
+    steps = sum(c.total_steps for c in configs)
+    print(f"a smoke run just ran at {sps:.0f} env steps/s; {len(configs)} runs of {configs[0].total_steps} "
+          f"env steps, {JOBS} at a time, should take about {steps / sps / JOBS / 60:.1f} min if {JOBS} cores are "
+          "free (longer on a machine shared with other work; a smoke budget also pays process start-up)")
+    start = time.perf_counter()
+    experiment.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
+    print(f"trained in {time.perf_counter() - start:.0f} s")
+
+# %% [markdown]
+# What is in a run folder:
+
+# %%
+one = sorted(p for p in RUN_DIR.iterdir() if p.is_dir() and not p.name.startswith("."))[0]
+print(one.name + "/")
+for f in sorted(one.iterdir()):
+    print(f"  {f.name:<20} {f.stat().st_size:>8} bytes")
+print("\nsummary.json:", (one / "summary.json").read_text())
+print("switches.csv, first lines:\n" + "\n".join((one / "switches.csv").read_text().splitlines()[:4]))
+print("config.json holds the full config and the versions:", list(json.loads((one / "config.json").read_text())))
+
+# %% [markdown]
+# `load_runs(folder)` reads every complete run folder under it back into `RunResult`s (the same
+# object `train` returns), sorted by path. Everything below starts from these.
+
+# %%
+results = [r for r in experiment.load_runs(RUN_DIR) if any(r.config == c for c in configs)]
+assert len(results) == len(configs)
+print(f"{'run':<18} {'cost':>7} {'forced':>6} {'updates':>7} {'R (last 10%)':>12} {'evals':>5} {'wall s':>7}")
+for r in sorted(results, key=lambda r: (CRITERIA.index(r.config.criterion), r.config.seed)):
+    print(f"{plots.label(r) + ' / seed ' + str(r.config.seed):<18} {r.switching_cost:>7} "
+          f"{int(r.switch_forced.sum()):>6} {r.updates:>7} {r.final_reward:>+12.2f} {len(r.eval_curve):>5} "
+          f"{r.wall_time:>7.1f}")
+
+# %% [markdown]
+# **R and C.** For each run, C is the final switching cost (Eq. 1) and R the mean evaluation return
+# over the last 10% of training, `metrics.last_fraction_mean` of the evaluation curve (SPEC §5):
+# the evaluation points with env step > 0.9 K. Both are then averaged over seeds. By hand, for the
+# first run:
+
+# %%
+r0 = results[0]
+steps, values = r0.eval_curve[:, 0], r0.eval_curve[:, 1]
+late = steps > 0.9 * r0.config.total_steps
+print(f"{plots.label(r0)} seed {r0.config.seed}: evaluations at env steps {steps.astype(int).tolist()}")
+print(f"last 10% (step > {0.9 * r0.config.total_steps:.0f}): {values[late].tolist()} -> mean {values[late].mean():.3f}"
+      f" == last_fraction_mean {metrics.last_fraction_mean(steps, values, total_steps=r0.config.total_steps):.3f}")
+
+# %% [markdown]
+# Per criterion, `experiment.summarize` does the averaging and computes RSI; `format_table` prints
+# it. Its two RSI columns are the subject of section 2.
+
+# %%
+rows = experiment.summarize(results)
+print(experiment.format_table(rows))
+row = {r["criterion"]: r for r in rows}
+table_input = {"gymic": {c: (row[c]["reward"], row[c]["cost"]) for c in CRITERIA}}   # {task: {criterion: (R, C)}}
+
+# %% [markdown]
+# ## 2. Which Ĉ? The two conventions of SPEC §1
+#
+# Eq. 2 needs the reference cost Ĉ of unconstrained RL. The paper's footnote says it uses Ĉ "instead
+# of K since some RL algorithm may not update the policy every timestep" — but its tables do not all
+# use the same Ĉ (SPEC §1, from the authors' released code):
+#
+# * **GYMIC and MuJoCo: Ĉ counted per env step** (K, after the warm-up);
+# * **Atari (the released Rainbow code): Ĉ counted per update**, i.e. the cost a None run actually has.
+#
+# The library offers both: `reference="none-run"` is the measured cost of the None run (the default;
+# the "RSI" column), and "env-steps" is Ĉ = K − warm-up (the "RSI (C=K)" column). Whenever both
+# ratios Ĉ/C_J exceed 1, the two RSIs differ by exactly ln(Ĉ_env / Ĉ_run), the same for every
+# criterion; where Ĉ_run/C_J ≤ 1 the max(·, 1) clips the first one to 0 and the difference shrinks.
+
+# %%
+c_run = row["none"]["cost"]
+c_env = float(np.mean([c.total_steps - c.agent.learning_starts for c in configs if c.criterion == "none"]))
+shift = np.log(c_env / c_run)
+period = configs[0].agent.replay_period
+print(f"C_hat (none-run) = {c_run:.1f} switches; C_hat (env-steps) = K - warm-up = {c_env:.0f};"
+      f" ratio {c_env / c_run:.3f} (Rainbow updates once per {period} env steps), ln = {shift:.3f}")
+by_env = metrics.rsi_table(table_input, reference="none", ref_cost={"gymic": c_env})
+print(f"\n{'criterion':<11} {'C':>8} {'RSI none-run':>13} {'RSI env-steps':>14} {'difference':>11}")
+for c in CRITERIA:
+    a, b = row[c]["rsi"], row[c]["rsi_env_steps"]
+    assert abs(b - by_env[c]["average"]) < 1e-12       # summarize and rsi_table agree
+    note = "= ln ratio" if abs((b - a) - shift) < 1e-9 else \
+        ("reward test failed" if b == 0 else "clipped: C >= C_hat(none-run)")
+    print(f"{c:<11} {row[c]['cost']:>8.1f} {a:>13.3f} {b:>14.3f} {b - a:>11.3f}  {note}")
+
+# %% [markdown]
+# Note the None and Visitation rows: None scored against itself gets 0 under its own measured cost but
+# ln 4 under Ĉ = K − warm-up, and so does any criterion that switches as often as None (on GYMIC,
+# Visitation). Under the env-step convention "as bad as unconstrained RL" is not 0.
+#
+# ### What this does to the paper's tables
+#
+# The same shift, applied to the paper's numbers. Rainbow updates once per 4 env steps, so a GYMIC or
+# Atari RSI moves by ln 4 = 1.39 between the conventions; SAC (MuJoCo) deploys at most once per 50
+# env steps under None (50 updates every 50 env steps, App. B.4), so a MuJoCo RSI moves by
+# ln 50 = 3.91. The evidence that GYMIC and MuJoCo used per-env-step Ĉ is FIX_1000 itself: it switches
+# once per 1000 env steps, and both tables give it exactly Ĉ/C = 1000 (RSI 6.91) — only Ĉ = K gives
+# that. With the measured None cost it would have been 250 on GYMIC and 20 on MuJoCo.
+#
+# First reproduce the paper's GYMIC row of Table 1 from its Ĉ/C ratios (the no-log table of App.
+# C.1 *is* Ĉ/C: 15152, 64, 7210, 1, 1000). The paper does not print the rewards; Table 1 (σ = 0.2)
+# only needs them within 20% of None's, so all are set to None's here — any such choice gives the
+# same row. Then re-express the row with Ĉ counted per update.
+
+# %%
+PAPER_RATIOS = {"feature": 15152, "policy": 64, "info": 7210, "visitation": 1, "fix": 1000}   # App. C.1, GYMIC
+PAPER_TABLE1 = {"feature": 9.63, "policy": 4.16, "info": 8.88, "visitation": 0.0, "fix": 6.91}
+C_HAT = 1_000_000.0            # a notional Ĉ = K env steps; only the ratios matter
+R_HAT = 13.0                   # "even a random policy can achieve an average reward of 13"
+paper = {"gymic": {"none": (R_HAT, C_HAT), **{c: (R_HAT, C_HAT / k) for c, k in PAPER_RATIOS.items()}}}
+paper_log = metrics.rsi_table(paper, reference="none", sigma=0.2)
+paper_nolog = metrics.rsi_table(paper, reference="none", sigma=0.2, log=False)
+per_update = metrics.rsi_table(paper, reference="none", sigma=0.2, ref_cost={"gymic": C_HAT / period})
+SAC_STEPS_PER_SWITCH = 50      # None under SAC: 50 updates every 50 env steps, one deployment
+print(f"{'criterion':<11} {'C_hat/C':>8} {'RSI':>6} {'Table 1':>8} {'no-log':>7} {'C.1':>6}"
+      f"   {'RSI, C_hat per update':>21}")
+for c, k in PAPER_RATIOS.items():
+    print(f"{c:<11} {k:>8} {paper_log[c]['average']:>6.2f} {PAPER_TABLE1[c]:>8.2f} {paper_nolog[c]['average']:>7.0f}"
+          f" {k:>6}   {per_update[c]['average']:>21.2f}")
+    assert abs(paper_log[c]["average"] - PAPER_TABLE1[c]) < 0.005 and np.isclose(paper_nolog[c]["average"], k)
+print(f"\nMuJoCo FIX_1000: ln 1000 = {np.log(1000):.2f} as printed; with C_hat = None's measured cost it would be "
+      f"ln(1000 / {SAC_STEPS_PER_SWITCH}) = {np.log(1000 / SAC_STEPS_PER_SWITCH):.2f}")
+
+# %% [markdown]
+# Every GYMIC entry drops by ln 4 = 1.39 except Visitation, already 0. So "Feature 9.63 on GYMIC vs
+# 3.61 on Atari" (Table 1) compares numbers on different scales: put on Atari's per-update scale,
+# GYMIC's Feature would be 8.24, and MuJoCo's entries would shrink by up to 3.91. Within a row the
+# ranking is unaffected (the shift is the same for every criterion that improves on None), which is
+# why the paper's conclusions survive; across rows, compare rankings, not values. A per-task shift
+# cannot be undone exactly from Table 1's Atari averages, because each is a mean over 56 games, some
+# of which score 0.
+#
+# ## 3. The σ sweep (App. C.2)
+#
+# σ_RSI is the tolerated relative reward drop. `metrics.sigma_sweep` recomputes the domain-average RSI
+# for σ = 0, 0.1, …, 0.9 (the paper's Table `different_sigma`). On GYMIC the paper's rows are flat
+# except at σ = 0, where Feature and Info drop to 0: the indicator is strict (R_J > R̂), so at σ = 0 a
+# criterion must *beat* None, and those two were slightly below it. Here is the sweep of this run, with
+# both conventions for Ĉ:
+
+# %%
+sweep = metrics.sigma_sweep(table_input, reference="none")
+sweep_env = metrics.sigma_sweep(table_input, reference="none", ref_cost={"gymic": c_env})
+sigmas = list(metrics.DEFAULT_SIGMAS)
+print("sigma_RSI   " + " ".join(f"{s:>5.1f}" for s in sigmas))
+for c in CRITERIA[1:]:
+    print(f"{c:<11} " + " ".join(f"{sweep[c][s]:>5.2f}" for s in sigmas))
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True)
+for ax, sw, name in ((axes[0], sweep, "Ĉ = measured None cost"), (axes[1], sweep_env, "Ĉ = K − warm-up")):
+    for c in CRITERIA[1:]:
+        ax.plot(sigmas, [sw[c][s] for s in sigmas], "o-", ms=4, color=plots.COLORS[c], label=c)
+    ax.set(xlabel="σ_RSI", title=f"RSI vs σ_RSI, {name}")
+    ax.grid(alpha=0.3)
+axes[0].set_ylabel("GYMIC RSI (this run)")
+axes[1].legend(fontsize=8, ncol=2)
+fig.tight_layout()
+plt.show()
+
+# %%
+# Which criteria pass the reward test at each sigma, and how far each one's R is from None's.
+r_hat = row["none"]["reward"]
+for c in CRITERIA[1:]:
+    rel = (row[c]["reward"] - r_hat) / abs(r_hat) if r_hat else float("nan")
+    zero_at = [s for s in sigmas if sweep[c][s] == 0.0]
+    print(f"{c:<11} R - R_hat = {row[c]['reward'] - r_hat:+.2f} ({rel:+.1%} of |R_hat|); RSI is 0 at sigma in "
+          f"{zero_at if len(zero_at) < len(sigmas) else 'all'}")
+
+# %% [markdown]
+# A criterion's RSI is 0 at σ = 0 whenever its R does not strictly exceed None's — a tie included.
+# Above that, on GYMIC the costs decide everything: R hardly moves between criteria, so the sweep is
+# flat once σ is larger than the relative reward gaps printed above. (On Atari and MuJoCo, the paper's
+# RSI grows with σ, because there rewards do differ.) With preset `smoke` every evaluation may give
+# the same +15, so every criterion ties None and the σ = 0 column is 0 throughout.
+#
+# ## 4. RSI without the log (App. C.1)
+#
+# The appendix also tried `1[R_J > (1 − sign(R̂)σ) R̂] · max(Ĉ/C_J, 1)`, and rejected it: "these
+# numbers have exaggerated the differences among different criteria". `log=False` computes it:
+
+# %%
+nolog = metrics.rsi_table(table_input, reference="none", log=False)
+nolog_env = metrics.rsi_table(table_input, reference="none", log=False, ref_cost={"gymic": c_env})
+print(f"{'criterion':<11} {'no-log, none-run':>17} {'no-log, env-steps':>18} {'log RSI':>8}")
+for c in CRITERIA[1:]:
+    print(f"{c:<11} {nolog[c]['average']:>17.1f} {nolog_env[c]['average']:>18.1f} {row[c]['rsi']:>8.2f}")
+best, worst = max(CRITERIA[1:], key=lambda c: nolog[c]["average"]), min(CRITERIA[1:], key=lambda c: nolog[c]["average"])
+print(f"\nno-log: {best} scores {nolog[best]['average'] / max(nolog[worst]['average'], 1e-12):.0f}x {worst}; "
+      f"log: {row[best]['rsi']:.2f} vs {row[worst]['rsi']:.2f}")
+
+# %% [markdown]
+# Without the log, one criterion that cuts the cost by orders of magnitude dominates every average —
+# the paper's GYMIC no-log row spans 1 to 15152. Two more things to see: (i) in the no-log form an
+# un-improved criterion scores 1 (not 0) while one that fails the reward test scores 0, so the
+# paper's "Visitation 1" says Visitation *passed* the reward test and merely did not improve the cost
+# (`metrics.rsi`'s docstring works this out); (ii) the convention for Ĉ now multiplies every entry by
+# Ĉ_env/Ĉ_run instead of adding a constant.
+#
+# ## 5. Are the switching costs different? Welch t-tests (Sec. 5.3)
+#
+# "We apply a t-test for the switching costs among different criteria … over all the experiment
+# trials across all the environments and seeds. … For GYMIC, None and Visited is the only pair with no
+# significant difference." `metrics.welch_pvalues` runs the two-sided Welch test for every pair, on
+# the final switching cost of every run (here: the seeds of the one GYMIC task).
+
+# %%
+costs = {c: [r.switching_cost for r in results if r.config.criterion == c] for c in CRITERIA}
+names, p = metrics.welch_pvalues(costs)
+fig, ax = plt.subplots(figsize=(5.6, 4.6))
+im = ax.imshow(p, cmap="viridis_r", vmin=0, vmax=1)
+for i in range(len(names)):
+    for j in range(len(names)):
+        ax.text(j, i, f"{p[i, j]:.2g}", ha="center", va="center", fontsize=8,
+                color="white" if p[i, j] > 0.5 else "black", fontweight="bold" if p[i, j] >= 0.05 else None)
+ax.set(xticks=range(len(names)), yticks=range(len(names)), xticklabels=names, yticklabels=names,
+       title=f"Welch t-test p-values, switching costs\n({len(SEEDS)} seeds per criterion; bold: p ≥ 0.05)")
+plt.setp(ax.get_xticklabels(), rotation=45, ha="right")
+fig.colorbar(im, ax=ax, shrink=0.8, label="p-value")
+fig.tight_layout()
+plt.show()
+same = [(names[i], names[j]) for i in range(len(names)) for j in range(i + 1, len(names)) if p[i, j] >= 0.05]
+print("costs per criterion:", costs)
+print("pairs NOT significantly different (p >= 0.05):", same or "none",
+      "| paper (GYMIC): only (none, visitation)")
+
+# %% [markdown]
+# How to read it. With only a few seeds per criterion the test has little power: a pair can differ by
+# a factor of two and still not reach p < 0.05 if the seeds scatter. Some samples have no spread at
+# all — None's cost is the number of updates, the same for every seed, and FIX_n's is fixed too. For
+# two constant samples the Welch statistic is 0/0; the library defines p = 1 when the constants are
+# equal and 0 when they differ (`welch_pvalues` docstring), which is what a t-test "means" there, but
+# it is a definition, not a test. In this domain, then, the p-value matrix mostly confirms what the
+# cost curves of Fig. 1 already show, and its one interesting cell is None–Visitation.
+#
+# ## Exercises
+#
+# 1. **RSI by hand** (`exercises/ex02_rsi`): implement Eq. 2 and its no-log variant; then recompute the
+#    "RSI" and "RSI (C=K)" columns of section 1 from the R and C columns, and check the difference of
+#    section 2 against ln(Ĉ_env/Ĉ_run).
+# 2. **Which reward?** R is the mean over the last 10% of evaluations. Recompute the table with
+#    `metrics.last_fraction_mean(..., fraction=0.3)` on each run's `eval_curve` and `metrics.rsi`. Does
+#    any criterion change between passing and failing the reward test?
+# 3. **A domain average.** `metrics.rsi_table` takes several tasks. Treat each seed as its own "task"
+#    (`{f"seed{s}": {criterion: (R, C)}}`) and compare `domain_average` of the per-seed RSIs with the
+#    RSI of the seed-averaged R and C. Which is larger, and why (Jensen's inequality for the log)?
+# 4. **Power of the t-test.** How many seeds would a Welch test need to separate Policy from Feature
+#    at p < 0.05, given the spread you see? Try `metrics.welch_pvalues` on made-up samples with this
+#    run's means and standard deviations.
+# 5. **Visitation again** (`exercises/ex03_visitation`): after the exercise, explain in one sentence why
+#    Visitation's no-log RSI on GYMIC is 1 and not 0.
