@@ -139,6 +139,8 @@ class RainbowAgent:
         for net in (self.deployed, self.target):
             net.load_state_dict(self.online.state_dict())
             net.requires_grad_(False)
+        self._deployed_params = list(self.deployed.parameters())
+        self._online_params = list(self.online.parameters())
         kwargs = {"fused": True} if config.fused_adam else {}
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, eps=config.adam_eps, **kwargs)
         self.support = torch.linspace(config.v_min, config.v_max, config.atoms)
@@ -212,9 +214,8 @@ class RainbowAgent:
 
     def deploy(self) -> None:
         """theta_dep <- theta_onl (Alg. 1, line 7): an in-place parameter copy."""
-        with torch.no_grad():
-            for dep, onl in zip(self.deployed.parameters(), self.online.parameters()):
-                dep.copy_(onl)
+        with torch.no_grad():  # one fused copy of all tensors: None deploys after every update
+            torch._foreach_copy_(self._deployed_params, self._online_params)
 
     # --- what the criteria read (Alg. 2) -------------------------------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
