@@ -7,6 +7,7 @@ as a trace, so a run can be replayed offline with other thresholds.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -46,7 +47,7 @@ class Decision:
 NO_SWITCH = Decision(False)
 
 
-class Criterion:
+class Criterion(abc.ABC):
     """Base class: subclasses are dataclasses whose fields are their parameters (SPEC §2 names)."""
 
     name: ClassVar[str]
@@ -57,8 +58,9 @@ class Criterion:
         self.agent = agent
         self.rng = rng
 
+    @abc.abstractmethod
     def decide(self, t: StepInfo) -> Decision:
-        raise NotImplementedError(f"{type(self).__name__} must implement decide()")
+        """Whether to deploy after env step t.step."""
 
     def on_switch(self, step: int) -> None:
         """Told after each real switch (a deployment that changed the deployed parameters)."""
@@ -109,11 +111,13 @@ class BatchCriterion(Criterion):
                 f"(0 disables it), got {self.force_interval!r}")
         self._last_check = 0
 
+    @abc.abstractmethod
     def statistic(self, states) -> float:
-        raise NotImplementedError(f"{type(self).__name__} must implement statistic()")
+        """delta or sim(B) on the batch of states."""
 
+    @abc.abstractmethod
     def triggered(self, value: float) -> bool:
-        raise NotImplementedError(f"{type(self).__name__} must implement triggered()")
+        """Whether the statistic crosses the threshold (inclusive)."""
 
     def decide(self, t: StepInfo) -> Decision:
         if self.check == "periodic":
