@@ -23,9 +23,10 @@
 #
 # **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 25–60 s (preset `smoke`, one seed;
 # measured 24–35 s on a busy 2-core machine). The full version runs the paper's protocol — preset `paper`, all six
-# criteria, 3 seeds, two runs at a time — plus one extra feature run: **about an hour**, not
-# seconds. The cell before training prints an estimate for the preset you have, extrapolated from a
-# smoke run timed in this notebook. As a cross-check, measured on a busy 2-core machine with
+# criteria, 3 seeds, two runs at a time — plus one extra feature run: **about 25 minutes**
+# (measured: 25.4 min for the whole notebook under nbmake on an otherwise idle 2-core CPU, 100K env
+# steps per run). The cell before training prints an estimate for the preset you have, extrapolated
+# from a smoke run timed in this notebook. As a cross-check, measured on a busy 2-core machine with
 # the paper preset: ≈ 590 env steps/s once learning has started (feature 600, none 575; a 20K-step
 # run with the warm-up cut to 2K), ≈ 2 700 env steps/s during the warm-up (no updates), evaluations
 # included — i.e. ≈ 2.8 min per 100K env steps of learning per run. Completed full runs are kept in

@@ -1,18 +1,3 @@
-# ---
-# jupyter:
-#   jupytext:
-#     formats: ipynb,py:percent
-#     text_representation:
-#       extension: .py
-#       format_name: percent
-#       format_version: '1.3'
-#       jupytext_version: 1.19.8
-#   kernelspec:
-#     display_name: Python 3 (ipykernel)
-#     language: python
-#     name: python3
-# ---
-
 # %% [markdown]
 # # 06 · From run folders to the paper's tables: RSI two ways, the σ sweep, no-log RSI, t-tests
 #
@@ -36,11 +21,11 @@
 #
 # **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 45–90 s (preset `smoke`, 2 seeds — a t-test
 # needs two runs per criterion; measured 45–52 s on a busy 2-core machine). The full version runs the
-# paper's protocol (preset `paper`, six criteria, 3 seeds, two at a time): **about an hour** if it
-# has to train (the cell before training prints an estimate for your preset, extrapolated by env
-# steps from a smoke run timed here — lesson 02 explains why that extrapolation is good to ~10%;
+# paper's protocol (preset `paper`, six criteria, 3 seeds, two at a time): **about 25 minutes** if it
+# has to train (lesson 02's full run, the same 18 runs, measured 25.4 min on a 2-core CPU; the cell
+# before training prints an estimate for your preset, extrapolated by env steps from a smoke run timed here — lesson 02 explains why that extrapolation is good to ~10%;
 # measured cross-check on a busy 2-core machine: ≈ 590 env steps/s per run once learning has
-# started, ≈ 2.8 min per 100K env steps), and about 10 s if lesson 02's full run
+# started, ≈ 2.8 min per 100K env steps), and about 10 s (measured 7 s) if lesson 02's full run
 # already left its folders in `runs/lessons-gymic-paper/` — then they are loaded, not retrained.
 #
 # **Library modules used** (read them beside this notebook):
