@@ -404,9 +404,13 @@ def check_info(info_class, cases: int = 20, seed=None) -> None:
                     f"{switches}) of a stream with {desc}; lambda_min(Lambda_h) is now "
                     f"{reference.value[h]:.6g}, its reference {reference.reference[h]:.6g}")
             got = _as_bool(run, what, run.call(student.observe, what, h, psi.copy()))
-            if got != decision.switch:
+            # lambda_min exactly at 2 x reference: the eigen-solver's round-off may fall either side,
+            # so either answer is right there, and the reference follows the student's choice.
+            v, ref = reference.value[h], reference.reference[h]
+            tie = abs(v - 2 * ref) <= 1e-9 * max(1.0, abs(ref))
+            if got != decision.switch and not tie:
                 run.fail(what, decision.switch, got)
-            if decision.switch:
+            if got if tie else decision.switch:
                 reference.on_switch(k)
                 run.call(student.on_switch, f"on_switch() after step {k} of a stream with {desc}")
                 switches += 1
