@@ -63,7 +63,7 @@ class LoopResult:
 
 def evaluate(agent, env, episodes: int, seed: int) -> float:
     """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (SPEC §5)."""
-    stacker = FrameStack(agent.stack, env.observation_space.shape, agent.replay.frames.dtype)
+    stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
     total = 0.0
     for i in range(episodes):
         frame, _ = env.reset(seed=seed + i)
@@ -82,7 +82,7 @@ def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_ev
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
     log = SwitchLog()
-    stacker = FrameStack(agent.stack, env.observation_space.shape, agent.replay.frames.dtype)
+    stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
     frame, _ = env.reset(seed=seed)
     obs, h, episode_return = stacker.reset(frame), 0, 0.0
     eval_seed = 1_000_000 * (seed + 1)

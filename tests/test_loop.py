@@ -59,10 +59,10 @@ class ScriptedAgent:
     """Learns at the steps given; records what the loop hands it."""
 
     stack = 2
+    frame_dtype = np.float32
 
     def __init__(self, learn_at):
         self.learn_at = set(learn_at)
-        self.replay = SimpleNamespace(frames=np.zeros((1, 1), dtype=np.float32))
         self.updates, self.deploys, self.observed = 0, [], []
 
     def act(self, obs):

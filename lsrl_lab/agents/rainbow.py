@@ -130,6 +130,7 @@ class RainbowAgent:
         self.num_actions = int(num_actions)
         self.total_steps = int(total_steps)
         self.stack = config.stack
+        self.frame_dtype = frame_dtype
         self.obs_shape = (config.stack, *frame_shape)
         self.obs_dim = int(np.prod(self.obs_shape))
         torch.manual_seed(seed)

@@ -14,7 +14,7 @@ GYMIC_ID = "lsrl_lab/GYMIC-v0"
 if GYMIC_ID not in gymnasium.registry:
     gymnasium.register(id=GYMIC_ID, entry_point="lsrl_lab.envs.gymic:GymicEnv")
 
-ENVS = ("gymic",)
+ENVS = ("gymic",)  # the Atari and MuJoCo domains come with their own issues
 
 
 def domain_of(name: str) -> str:
@@ -24,10 +24,14 @@ def domain_of(name: str) -> str:
     return name.lower()
 
 
+def _gymic():
+    from .gymic import GymicEnv
+    return GymicEnv()
+
+
+FACTORIES = {"gymic": _gymic}
+
+
 def make_env(name: str):
     """A fresh environment instance for `name` (e.g. "gymic")."""
-    domain = domain_of(name)
-    if domain == "gymic":
-        from .gymic import GymicEnv
-        return GymicEnv()
-    raise LsrlError(f"no factory for env {name!r}")
+    return FACTORIES[domain_of(name)]()
