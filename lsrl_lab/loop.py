@@ -62,14 +62,17 @@ class LoopResult:
 
 
 def evaluate(agent, env, episodes: int, seed: int) -> float:
-    """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (SPEC §5)."""
+    """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (SPEC §5).
+
+    `env` is the evaluation env: on Atari it plays full games (no life-loss terminal).
+    """
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
     total = 0.0
     for i in range(episodes):
         frame, _ = env.reset(seed=seed + i)
         obs, done = stacker.reset(frame), False
         while not done:
-            frame, reward, terminated, truncated, _ = env.step(agent.act(obs))
+            frame, reward, terminated, truncated, _ = env.step(agent.act(obs, deterministic=True))
             total += float(reward)
             done = terminated or truncated
             obs = stacker.push(frame)
@@ -78,7 +81,13 @@ def evaluate(agent, env, episodes: int, seed: int) -> float:
 
 def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
         eval_episodes: int, seed: int = 0, progress=None) -> LoopResult:
-    """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None."""
+    """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None.
+
+    The agent acts with `act(obs)` (SAC samples from the deployed actor; Rainbow is greedy) and is
+    evaluated with `act(obs, deterministic=True)`. Training-episode returns are logged per game: an env
+    that ends an agent episode without ending the game (Atari's life loss) says so with
+    info["game_over"] = False.
+    """
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
     log = SwitchLog()
@@ -92,7 +101,7 @@ def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_ev
     start = time.perf_counter()
     for k in range(1, total_steps + 1):
         action = agent.act(obs)                                        # a_k ~ pi_dep(x_k)
-        frame, reward, terminated, truncated, _ = env.step(action)
+        frame, reward, terminated, truncated, info = env.step(action)
         episode_return += float(reward)
         ended = terminated or truncated
         agent.observe(obs, action, reward, frame, h, terminated, truncated)   # store in D
@@ -109,9 +118,11 @@ def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_ev
             log.statistic.append(decision.statistic)
             criterion.on_switch(k)
         if ended:
-            returns.append((k, episode_return))
+            if info.get("game_over", True):  # an Atari life loss ends the agent's episode, not the game
+                returns.append((k, episode_return))
+                episode_return = 0.0
             frame, _ = env.reset()
-            obs, h, episode_return = stacker.reset(frame), 0, 0.0
+            obs, h = stacker.reset(frame), 0
         else:
             obs, h = stacker.push(frame), h + 1
         if k % eval_every == 0 or k == total_steps:

@@ -65,7 +65,7 @@ class ScriptedAgent:
         self.learn_at = set(learn_at)
         self.updates, self.deploys, self.observed = 0, [], []
 
-    def act(self, obs):
+    def act(self, obs, deterministic=False):
         return 0
 
     def observe(self, obs, action, reward, next_frame, h, terminated, truncated):
@@ -132,6 +132,41 @@ def test_loop_never_switches_without_updates():
     out = run(agent, crit, ThreeStepEnv(), ThreeStepEnv(), total_steps=30, eval_every=100, eval_episodes=1)
     assert out.switches.cost == 0 and agent.deploys == [] and crit.switched == []
 
+
+
+class LivesEnv(ThreeStepEnv):
+    """Atari-like: every 3-step agent episode is a life; a game is 2 lives (info["game_over"])."""
+
+    lives = 0
+
+    def step(self, action):
+        frame, reward, terminated, truncated, info = super().step(action)
+        if terminated:
+            self.lives += 1
+            info = {"game_over": self.lives % 2 == 0}
+        return frame, reward, terminated, truncated, info
+
+
+class DeterministicFlagAgent(ScriptedAgent):
+    def __init__(self):
+        super().__init__(learn_at=[])
+        self.flags = []
+
+    def act(self, obs, deterministic=False):
+        self.flags.append(deterministic)
+        return 0
+
+
+def test_loop_logs_game_returns_across_life_losses_and_evaluates_deterministically():
+    agent = DeterministicFlagAgent()
+    out = run(agent, ScriptedCriterion(()), LivesEnv(), ThreeStepEnv(), total_steps=12, eval_every=100,
+              eval_episodes=1)
+    # agent episodes end at 3, 6, 9, 12 (h restarts: the criterion saw h = 0, 1, 2 each life);
+    # games (2 lives, 6 reward) end at 6 and 12
+    np.testing.assert_array_equal(out.episode_returns, [[6, 6], [12, 6]])
+    assert [o[3] for o in agent.observed] == [0, 1, 2] * 4
+    # 3 eval steps at k = 0, 12 acted deterministically; the 12 training steps did not
+    assert agent.flags == [True] * 3 + [False] * 12 + [True] * 3
 
 # ====================================================================== part 2: smoke runs on GYMIC
 

@@ -160,8 +160,8 @@ class RainbowAgent:
         return DuelingC51(MLPEncoder(self.obs_dim, c.hidden), self.num_actions, c.atoms, c.stream_hidden)
 
     # --- acting: only the deployed network touches the environment -----------------------------
-    def act(self, obs: np.ndarray) -> int:
-        """Greedy action of the deployed policy on expected Q (no noise, no epsilon)."""
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> int:
+        """Greedy action of the deployed policy on expected Q (no noise, no epsilon: always deterministic)."""
         with torch.inference_mode():
             probs = self.deployed(torch.from_numpy(obs).float().unsqueeze(0))
             return int((probs[0] * self.support).sum(-1).argmax())
