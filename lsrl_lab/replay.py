@@ -244,8 +244,9 @@ class PrioritizedReplay:
         """`batch_size` states drawn uniformly from the most recent `recent` transitions (Sec. 4.3)."""
         if self.size == 0:
             raise ValueError("the replay is empty")
-        # Once the ring has wrapped, its oldest stack-1 entries lost the frames of their history.
-        usable = self.size if self.size < self.capacity else self.capacity - (self.stack - 1)
+        # Once the ring has wrapped, its oldest stack-1 entries lost the frames of their history; one
+        # more is left out because a marker drawn there is replaced by the (broken) entry before it.
+        usable = self.size if self.size < self.capacity else self.capacity - self.stack
         window = min(recent, usable)
         idx = (self.pos - 1 - rng.integers(0, window, size=batch_size)) % self.capacity
         # A marker holds a final state, not a transition: use the transition just before it.

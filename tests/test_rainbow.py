@@ -194,7 +194,48 @@ def test_features_and_action_vector():
 
 
 @pytest.mark.parametrize("bad", [dict(multi_step=0), dict(v_min=1.0, v_max=1.0), dict(beta_start=1.5),
-                                 dict(learning_starts=-1), dict(lr=0.0), dict(replay_period=0)])
+                                 dict(learning_starts=-1), dict(lr=0.0), dict(replay_period=0),
+                                 dict(encoder="resnet")])
 def test_rainbow_config_rejects_bad_values(bad):
     with pytest.raises(LsrlError):
         RainbowConfig(**bad)
+
+
+# ================================================================================ Atari: Nature CNN
+
+
+def test_nature_cnn_shapes_and_uint8_scaling():
+    from lsrl_lab.agents.networks import NatureCNN
+    torch.manual_seed(0)
+    cnn = NatureCNN(4, (84, 84))
+    assert cnn.output_dim == 3136  # 64 channels x 7 x 7 (SPEC §2: the feature criterion's default layer)
+    convs = [m for m in cnn.net if isinstance(m, torch.nn.Conv2d)]
+    assert [(c.out_channels, c.kernel_size, c.stride) for c in convs] == [
+        (32, (8, 8), (4, 4)), (64, (4, 4), (2, 2)), (64, (3, 3), (1, 1))]
+    frames = torch.randint(0, 256, (3, 4, 84, 84), dtype=torch.uint8)
+    out = cnn(frames)
+    assert out.shape == (3, 3136) and out.dtype == torch.float32
+    # uint8 frames are scaled to [0, 1]: the same as feeding frames / 255 to the bare conv stack
+    torch.testing.assert_close(out, cnn.net(frames.float() / 255))
+
+
+def test_rainbow_on_atari_frames_learns_from_uint8_replay():
+    cfg = RainbowConfig(encoder="nature_cnn", stream_hidden=512, replay_capacity=200, learning_starts=8,
+                        minibatch_size=4, target_update=100)
+    agent = RainbowAgent(cfg, (84, 84), 6, total_steps=100, seed=0, frame_dtype=np.uint8)
+    assert agent.replay.frames.dtype == np.uint8 and agent.replay.frames.shape == (200, 84, 84)
+    rng = np.random.default_rng(0)
+    obs = rng.integers(0, 256, (4, 84, 84), dtype=np.uint8)
+    assert agent.act(obs) in range(6)
+    before = _params(agent.online)
+    for k in range(1, 13):
+        nxt = rng.integers(0, 256, (84, 84), dtype=np.uint8)
+        agent.observe(obs, int(rng.integers(6)), 1.0, nxt, k - 1, False, False)
+        agent.update(k)
+        obs = np.concatenate([obs[1:], nxt[None]])
+    assert agent.updates == 1 and not _same(before, _params(agent.online))
+    states = agent.recent_states(16, 100, rng)
+    assert states.dtype == torch.uint8  # the encoder converts; no float copy of 512 stacks up front
+    assert agent.features("online", states).shape == (16, 3136)
+    assert agent.features("online", states, layer="hidden").shape == (16, 1024)  # both 512-unit streams
+    assert 0.0 <= agent.policy_difference(states) <= 1.0

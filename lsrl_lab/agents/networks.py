@@ -1,9 +1,10 @@
 """Networks of the agents: encoders that expose their features, and the dueling C51 head (App. B.1).
 
-The feature criterion (Sec. 4.3, Eq. 4) reads f(x) from an encoder: the paper names the "final hidden
-layer of the Q-network"; the authors' code used the encoder output. `features(x, layer)` offers both:
+Encoders: a 2-layer MLP for GYMIC and the Nature CNN for Atari (SPEC §3). The feature criterion
+(Sec. 4.3, Eq. 4) reads f(x) from an encoder: the paper names the "final hidden layer of the
+Q-network"; the authors' code used the encoder output (Atari: the flattened 3136-d conv output). `features(x, layer)` offers both:
 `layer="encoder"` (default, the code's choice) and `layer="hidden"` (the dueling streams' hidden layer).
-Taught in notebooks/01_low_switching_cost_rl and 02_gymic.
+Taught in notebooks/01_low_switching_cost_rl, 02_gymic and 03_atari.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from torch import nn
 from torch.nn import functional as F
 
 FEATURE_LAYERS = ("encoder", "hidden")
+ENCODERS = ("mlp", "nature_cnn")
 
 
 class MLPEncoder(nn.Module):
@@ -25,7 +27,43 @@ class MLPEncoder(nn.Module):
         self.output_dim = hidden
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x.flatten(1))
+        return self.net(x.flatten(1).float())
+
+
+class NatureCNN(nn.Module):
+    """The Atari encoder of Mnih et al. (2015), as in App. B.1: 4 stacked 84x84 grey frames ->
+    conv 32 8x8 stride 4 -> conv 64 4x4 stride 2 -> conv 64 3x3 stride 1, ReLUs, flattened to 3136.
+
+    Frames arrive as uint8 in [0, 255] (the replay stores them so) and are scaled to [0, 1] here.
+    The flattened conv output is what the feature criterion reads by default (SPEC §2).
+    """
+
+    def __init__(self, in_channels: int = 4, frame_shape=(84, 84)):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(in_channels, 32, 8, stride=4), nn.ReLU(),
+            nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=1), nn.ReLU(),
+            nn.Flatten())
+        with torch.no_grad():
+            self.output_dim = int(self.net(torch.zeros(1, in_channels, *frame_shape)).shape[1])  # 3136
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x.float() * (1.0 / 255.0))
+
+
+def make_encoder(kind: str, obs_shape, hidden: int = 128) -> nn.Module:
+    """The encoder a RainbowConfig names: "mlp" (GYMIC: flattened stack) or "nature_cnn" (Atari)."""
+    if kind == "mlp":
+        n = 1
+        for d in obs_shape:
+            n *= int(d)
+        return MLPEncoder(n, hidden)
+    if kind == "nature_cnn":
+        if len(obs_shape) != 3:
+            raise ValueError(f"nature_cnn needs (stack, height, width) observations, got shape {tuple(obs_shape)}")
+        return NatureCNN(obs_shape[0], obs_shape[1:])
+    raise ValueError(f"unknown encoder {kind!r}; choose one of {ENCODERS}")
 
 
 class DuelingC51(nn.Module):

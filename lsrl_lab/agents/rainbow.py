@@ -19,7 +19,7 @@ from torch import nn
 from ..errors import LsrlError
 from ..hashing import CountTable, SimHash
 from ..replay import PrioritizedReplay
-from .networks import DuelingC51, MLPEncoder
+from .networks import ENCODERS, DuelingC51, make_encoder
 
 
 @dataclass(frozen=True)
@@ -64,10 +64,12 @@ class RainbowConfig:
     """k of the count bonus's SimHash, in bits."""
     reward_clip: float = 1.0
     """Rewards (env reward + bonus) are clipped to [-reward_clip, reward_clip]."""
+    encoder: str = "mlp"
+    """"mlp" (GYMIC: 2 layers of `hidden` units on the flattened stack) or "nature_cnn" (Atari)."""
     hidden: int = 128
     """Units of the MLP encoder layers (GYMIC)."""
     stream_hidden: int = 128
-    """Units of the dueling streams' hidden layer."""
+    """Units of the dueling streams' hidden layer (GYMIC 128, Atari 512)."""
     stack: int = 4
     """Frames (GYMIC: states) stacked into one observation."""
 
@@ -76,6 +78,8 @@ class RainbowConfig:
                      "target_update", "hidden", "stream_hidden", "stack", "bonus_hash_dim"):
             if getattr(self, name) < 1:
                 raise LsrlError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if self.encoder not in ENCODERS:
+            raise LsrlError(f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
         if self.learning_starts < 0:
             raise LsrlError(f"learning_starts must be >= 0 env steps, got {self.learning_starts}")
         if not self.v_min < self.v_max:
@@ -157,13 +161,14 @@ class RainbowAgent:
 
     def _network(self) -> nn.Module:
         c = self.config
-        return DuelingC51(MLPEncoder(self.obs_dim, c.hidden), self.num_actions, c.atoms, c.stream_hidden)
+        return DuelingC51(make_encoder(c.encoder, self.obs_shape, c.hidden), self.num_actions, c.atoms,
+                          c.stream_hidden)
 
     # --- acting: only the deployed network touches the environment -----------------------------
     def act(self, obs: np.ndarray, deterministic: bool = False) -> int:
         """Greedy action of the deployed policy on expected Q (no noise, no epsilon: always deterministic)."""
         with torch.inference_mode():
-            probs = self.deployed(torch.from_numpy(obs).float().unsqueeze(0))
+            probs = self.deployed(torch.from_numpy(obs).unsqueeze(0))
             return int((probs[0] * self.support).sum(-1).argmax())
 
     # --- learning ----------------------------------------------------------------------------
@@ -192,8 +197,8 @@ class RainbowAgent:
 
     def learn(self, batch) -> float:
         """Distributional double-Q loss with importance weights; priorities become the per-sample loss."""
-        obs = torch.from_numpy(batch.obs).float()
-        next_obs = torch.from_numpy(batch.next_obs).float()
+        obs = torch.from_numpy(batch.obs)            # frames in the replay's dtype: the encoder converts
+        next_obs = torch.from_numpy(batch.next_obs)
         actions = torch.from_numpy(batch.action).long()
         rows = torch.arange(len(actions))
         with torch.no_grad():
@@ -220,7 +225,7 @@ class RainbowAgent:
 
     # --- what the criteria read (Alg. 2) -------------------------------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
-        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()
+        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng))
 
     def policy_difference(self, states: torch.Tensor) -> float:
         """delta of the policy criterion: the fraction of states whose greedy actions differ."""
