@@ -2,6 +2,8 @@
 
     lsrl-lab run --env gymic --criterion feature --preset smoke
     lsrl-lab compare --env gymic --preset quick --seeds 0 --jobs 2
+    lsrl-lab compare --env atari:Pong --preset smoke
+    lsrl-lab run --env mujoco:Hopper --criterion info --preset smoke --set statistic=det
     lsrl-lab exercises build | check
 """
 
@@ -38,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lsrl-lab", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--env", default="gymic", help="environment (default: gymic)")
+    common.add_argument("--env", default="gymic", help="environment: gymic, atari:<Game> (e.g. atari:Pong) or mujoco:<Task> (e.g. mujoco:Hopper); default gymic")
     common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
                         help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000")
 
@@ -65,9 +67,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def cmd_run(args) -> int:
     from .config import make_config
-    from .experiment import train
+    from .experiment import run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
-    run_dir = Path(args.out) / f"{cfg.env}-{cfg.criterion}-{cfg.preset}-seed{cfg.seed}"
+    run_dir = Path(args.out) / run_name(cfg)
     result = train(cfg, run_dir)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
@@ -83,7 +85,7 @@ def cmd_compare(args) -> int:
     names = [n.strip() for n in args.criteria.split(",") if n.strip()]
     overrides = _overrides(args.set)
     configs = [make_config(args.env, n, preset=args.preset, seed=s, **overrides) for n in names for s in args.seeds]
-    out = Path(args.out or f"runs/compare-{configs[0].env}-{args.preset}")
+    out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
     if args.jobs < 1:
         raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
     results = compare(configs, out, jobs=args.jobs)

@@ -1,11 +1,15 @@
 """Frozen run configurations and the paper / quick / smoke presets per domain (paper App. B; SPEC §3–5).
 
     cfg = make_config(env="gymic", criterion="feature", preset="paper", seed=0, sigma_f=0.98)
+    cfg = make_config(env="atari:Pong", criterion="policy", preset="smoke")
+    cfg = make_config(env="mujoco:Hopper", criterion="info", statistic="det")
 
+The agent follows from the domain's action space: deterministic Rainbow for GYMIC and Atari, SAC for
+MuJoCo.
 An override reaches a run field, an agent field or a criterion parameter by its name (SPEC symbols:
 n, sigma_p, sigma_f, batch_size, recent, check, check_every, force_interval, hash_dim, eta, lam,
 bucket, statistic; the budget is total_steps, the warm-up learning_starts); an unknown name is an error.
-Taught in notebooks/02_gymic.
+Taught in notebooks/02_gymic, 03_atari and 04_mujoco.
 """
 
 from __future__ import annotations
@@ -15,11 +19,12 @@ from dataclasses import dataclass, field
 
 from . import criteria
 from .agents.rainbow import RainbowConfig
-from .envs import domain_of
+from .agents.sac import SACConfig
+from .envs import canonical_env, domain_of
 from .errors import LsrlError
 
-AGENT_CONFIGS = {"rainbow": RainbowConfig}
-DOMAIN_AGENT = {"gymic": "rainbow"}
+AGENT_CONFIGS = {"rainbow": RainbowConfig, "sac": SACConfig}
+DOMAIN_AGENT = {"gymic": "rainbow", "atari": "rainbow", "mujoco": "sac"}  # discrete vs continuous actions
 
 PRESETS: dict[str, dict[str, dict]] = {
     "gymic": {
@@ -39,9 +44,39 @@ PRESETS: dict[str, dict[str, dict]] = {
                       target_update=200, replay_capacity=5_000, n=100, batch_size=64, recent=1_000,
                       force_interval=300),
     },
+    "atari": {
+        # SPEC §3-5: 3M agent steps (12M frames), Nature CNN + 512-unit dueling streams, target copy
+        # every 8K steps, 1M replay; the deployed policy plays 10 full games every 100K steps.
+        "paper": dict(total_steps=3_000_000, eval_every=100_000, eval_episodes=10, learning_starts=20_000,
+                      target_update=8_000, encoder="nature_cnn", stream_hidden=512),
+        # A first look on a laptop: the start of the learning curve.
+        "quick": dict(total_steps=100_000, eval_every=25_000, eval_episodes=3, learning_starts=10_000,
+                      target_update=2_000, replay_capacity=100_000, encoder="nature_cnn", stream_hidden=512),
+        # Seconds per run (CI, the lesson): about 150 updates, one full game at the start and the end.
+        "smoke": dict(total_steps=800, eval_every=800, eval_episodes=1, learning_starts=200,
+                      target_update=200, replay_capacity=2_000, encoder="nature_cnn", stream_hidden=512,
+                      n=100, batch_size=32, recent=500, force_interval=300),
+    },
+    "mujoco": {
+        # SPEC §3-5 and the paper's SAC table: 1.5M env steps, the deterministic deployed policy
+        # evaluated every 10K steps over 10 episodes; SACConfig's defaults are the table's values.
+        "paper": dict(total_steps=1_500_000, eval_every=10_000, eval_episodes=10),
+        "quick": dict(total_steps=100_000, eval_every=10_000, eval_episodes=5, learning_starts=5_000,
+                      replay_capacity=100_000),
+        # Seconds per run: a 500-step warm-up, then 30 rounds of 50 updates.
+        "smoke": dict(total_steps=2_000, eval_every=1_000, eval_episodes=2, learning_starts=500,
+                      replay_capacity=5_000, n=100, batch_size=64, recent=1_000, force_interval=300),
+    },
 }
 
-CRITERION_DEFAULTS = {"gymic": {"feature": {"sigma_f": 0.97}, "policy": {"sigma_p": 0.5}}}
+# Per-task values of the paper's tables, applied on top of every preset of the task's domain.
+TASK_OVERRIDES = {"mujoco:Humanoid": {"alpha": 0.05}, "mujoco:Swimmer": {"lr": 3e-4}}
+
+CRITERION_DEFAULTS = {
+    "gymic": {"feature": {"sigma_f": 0.97}, "policy": {"sigma_p": 0.5}},
+    "atari": {"feature": {"sigma_f": 0.98}, "policy": {"sigma_p": 0.5}},
+    "mujoco": {"feature": {"sigma_f": 0.90}, "policy": {"sigma_p": 1.5}},  # sigma_p: a KL in nats
+}
 
 
 @dataclass(frozen=True)
@@ -49,7 +84,7 @@ class Config:
     """Everything one run needs; `make_config` builds it, `train` runs it."""
 
     env: str
-    """Environment name, e.g. "gymic"."""
+    """Environment name: "gymic", "atari:Pong", "mujoco:Hopper"."""
     criterion: str
     """Switching criterion: none, fix, policy, feature, visitation or info."""
     seed: int = 0
@@ -67,8 +102,8 @@ class Config:
     progress: bool = True
     """Show a progress bar."""
     algo: str = "rainbow"
-    """Agent: "rainbow" for discrete actions."""
-    agent: RainbowConfig = field(default_factory=RainbowConfig)
+    """Agent: "rainbow" for discrete actions (GYMIC, Atari), "sac" for continuous ones (MuJoCo)."""
+    agent: RainbowConfig | SACConfig = field(default_factory=RainbowConfig)
     """The agent's hyper-parameters."""
     criterion_params: dict = field(default_factory=dict)
     """Parameters of the criterion by their SPEC names (defaults filled in)."""
@@ -105,6 +140,7 @@ def _criterion_owner(name: str) -> list[str]:
 def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "paper", seed: int = 0,
                 **overrides) -> Config:
     """A frozen Config from a domain preset plus overrides by field name (see module docstring)."""
+    env = canonical_env(env)
     domain = domain_of(env)
     criteria.get(criterion)
     presets = PRESETS[domain]
@@ -132,7 +168,7 @@ def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "p
                 f"agent: {', '.join(sorted(agent_fields))}; criterion {criterion!r}: "
                 f"{', '.join(sorted(crit_fields)) or 'none'}")
 
-    for name, value in presets[preset].items():
+    for name, value in {**presets[preset], **TASK_OVERRIDES.get(env, {})}.items():
         place(name, value, strict=False)  # a preset may tune parameters other criteria do not have
     for name, value in overrides.items():
         place(name, value, strict=True)
@@ -140,5 +176,5 @@ def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "p
         agent_config = agent_cls(**agent)
     except TypeError as e:
         raise LsrlError(f"bad agent setting: {e}") from None
-    return Config(env=env.lower(), criterion=criterion, seed=int(seed), preset=preset, algo=algo,
+    return Config(env=env, criterion=criterion, seed=int(seed), preset=preset, algo=algo,
                   agent=agent_config, criterion_params=crit, **run)

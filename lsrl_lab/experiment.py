@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+from importlib import metadata
 import io
 import json
 import os
@@ -55,7 +56,7 @@ class RunResult:
     wall_time: float = 0.0
     """Seconds spent in the training loop."""
     versions: dict = field(default_factory=dict)
-    """lsrl_lab, torch, gymnasium, numpy versions, python, git commit."""
+    """lsrl_lab, torch, gymnasium, numpy (and ale-py, mujoco where installed) versions, python, git commit."""
 
     @property
     def switching_cost(self) -> int:
@@ -88,6 +89,12 @@ def versions() -> dict:
     from . import __version__
     out = {"lsrl_lab": __version__, "torch": torch.__version__, "gymnasium": gymnasium.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
+    # MuJoCo trajectories (HalfCheetah, Ant, Humanoid) drift between mujoco major versions: record it
+    for dist in ("ale-py", "mujoco"):
+        try:
+            out[dist.replace("-", "_")] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
     try:
         out["git_commit"] = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
@@ -97,29 +104,40 @@ def versions() -> dict:
     return out
 
 
+def run_name(config: Config) -> str:
+    """The folder name of a run: env, criterion, preset and seed, e.g. "atari-Pong-feature-paper-seed0"."""
+    return f"{config.env.replace(':', '-')}-{config.criterion}-{config.preset}-seed{config.seed}"
+
+
 def build_agent(config: Config, env):
     """The agent the config names, sized for env's frames and actions."""
+    if config.algo == "sac":
+        from .agents.sac import SACAgent
+        return SACAgent(config.agent, env.observation_space.shape, env.action_space.low,
+                        env.action_space.high, total_steps=config.total_steps, seed=config.seed)
     from .agents.rainbow import RainbowAgent
-    agents = {"rainbow": RainbowAgent}
-    return agents[config.algo](config.agent, env.observation_space.shape, env.action_space.n,
-                               total_steps=config.total_steps, seed=config.seed,
-                               frame_dtype=env.observation_space.dtype)
+    return RainbowAgent(config.agent, env.observation_space.shape, env.action_space.n,
+                        total_steps=config.total_steps, seed=config.seed,
+                        frame_dtype=env.observation_space.dtype)
 
 
-def train(config: Config, run_dir: str | os.PathLike | None = None) -> RunResult:
-    """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given."""
+def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None) -> RunResult:
+    """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
+
+    `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
+    """
     import torch
     from tqdm.auto import tqdm
 
     if not isinstance(config, Config):
         raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
     torch.set_num_threads(config.torch_threads)
-    env, eval_env = make_env(config.env), make_env(config.env)
+    env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     agent = build_agent(config, env)
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
                unit="step", disable=not config.progress, leave=False)
     try:
-        out = run_loop(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
+        out = run_loop(agent, criterion or config.make_criterion(), env, eval_env, total_steps=config.total_steps,
                        eval_every=config.eval_every, eval_episodes=config.eval_episodes,
                        seed=config.seed, progress=bar)
     finally:
@@ -236,7 +254,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     """Train several configs (e.g. criteria x seeds), `jobs` at a time in separate processes."""
     from tqdm.auto import tqdm
 
-    dirs = [None if out_dir is None else Path(out_dir) / f"{c.criterion}-seed{c.seed}" for c in configs]
+    dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
     if jobs <= 1:
         return [train(c, d) for c, d in zip(configs, dirs)]
     import multiprocessing
@@ -249,7 +267,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 r = results[futures[fut]]
-                bar.set_postfix_str(f"{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
+                bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
                 bar.update(1)
     return results
 

@@ -1,11 +1,18 @@
-"""Figures of the benchmark: Fig. 1-style reward and switching-cost curves (paper Sec. 5.3).
+"""Figures of the benchmark from run results (paper Sec. 5.3): Fig. 1 (one env's reward and switching
+cost), Fig. 2 (action difference vs feature similarity per update on Pong), Fig. 3 (Atari mean
+human-normalised score and switching cost normalised by None), and Figs. 4 / 5 (a grid of per-game or
+per-task reward and switching-cost curves).
 
-Taught in notebooks/02_gymic and 06_rsi_and_results.
+Every function takes `RunResult`s (from `train`, `compare` or `load_runs`), averages over seeds, returns
+the matplotlib figure and saves it when given a path.
+Taught in notebooks/02_gymic, 03_atari, 04_mujoco and 06_rsi_and_results.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .errors import LsrlError
 
 COLORS = {"none": "#444444", "fix": "#1f77b4", "policy": "#ff7f0e", "feature": "#d62728",
           "visitation": "#2ca02c", "info": "#9467bd"}
@@ -19,43 +26,191 @@ def label(result) -> str:
     return c.capitalize()
 
 
-def _group(results):
+def _group(results, key=label) -> dict[str, list]:
     groups: dict[str, list] = {}
     for r in results:
-        groups.setdefault(label(r), []).append(r)
+        groups.setdefault(key(r), []).append(r)
     return groups
 
 
-def plot_comparison(results, path=None, title: str | None = None):
-    """Reward of the deployed policy (top) and switching cost on a log scale (bottom), mean ± std over seeds."""
+def _pyplot(path):
     import matplotlib
     if path is not None and matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True,
-                                      gridspec_kw={"height_ratios": [3, 2]})
-    for name, runs in _group(results).items():
-        color = COLORS.get(runs[0].config.criterion)
-        steps = runs[0].eval_curve[:, 0]
-        curves = np.array([r.eval_curve[: len(steps), 1] for r in runs])
-        mean = curves.mean(0)
-        top.plot(steps, mean, color=color, label=name)
-        if len(runs) > 1:
-            top.fill_between(steps, mean - curves.std(0), mean + curves.std(0), color=color, alpha=0.15)
-        grid = np.linspace(0, runs[0].config.total_steps, 400)
-        cost = np.array([r.cost_curve(grid) for r in runs]).mean(0)
-        bottom.plot(grid, np.maximum(cost, 0.8), color=color, label=name)
-    top.set_ylabel("evaluation return\n(deployed policy)")
-    top.legend(fontsize=8, ncol=3)
+
+def _finish(fig, path):
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def _draw_reward(ax, runs, color, name, transform=None):
+    """Seed-mean (± std) evaluation curve of a group of runs; `transform(run, returns)` rescales returns."""
+    steps = runs[0].eval_curve[:, 0]
+    n = min(len(r.eval_curve) for r in runs)
+    curves = np.array([r.eval_curve[:n, 1] if transform is None else transform(r, r.eval_curve[:n, 1])
+                       for r in runs])
+    mean = curves.mean(0)
+    ax.plot(steps[:n], mean, color=color, label=name)
+    if len(runs) > 1:
+        ax.fill_between(steps[:n], mean - curves.std(0), mean + curves.std(0), color=color, alpha=0.15)
+
+
+def _cost_grid(runs, points: int = 400) -> np.ndarray:
+    return np.linspace(0, runs[0].config.total_steps, points)
+
+
+def _draw_cost(ax, runs, color, name):
+    grid = _cost_grid(runs)
+    cost = np.array([r.cost_curve(grid) for r in runs]).mean(0)
+    ax.plot(grid, np.maximum(cost, 0.8), color=color, label=name)  # 0.8: zero on a log axis
+
+
+def _style_pair(top, bottom, ylabel="evaluation return\n(deployed policy)", legend=True):
+    top.set_ylabel(ylabel)
+    if legend:
+        top.legend(fontsize=8, ncol=3)
     top.grid(alpha=0.3)
     bottom.set_yscale("log")
     bottom.set_ylabel("switching cost")
     bottom.set_xlabel("env steps")
     bottom.grid(alpha=0.3, which="both")
+
+
+def plot_comparison(results, path=None, title: str | None = None):
+    """Fig. 1: reward of the deployed policy (top) and switching cost on a log scale (bottom), mean ± std over seeds."""
+    plt = _pyplot(path)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 2]})
+    for name, runs in _group(results).items():
+        color = COLORS.get(runs[0].config.criterion)
+        _draw_reward(top, runs, color, name)
+        _draw_cost(bottom, runs, color, name)
+    _style_pair(top, bottom)
     if title:
         top.set_title(title)
-    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None = None):
+    """Figs. 4 and 5: for each env (game or task) its reward curves above its switching-cost curves (log).
+
+    `envs` picks and orders the envs shown (default: all in `results`, in order of appearance).
+    """
+    plt = _pyplot(path)
+    by_env = _group(results, key=lambda r: r.config.env)
+    envs = list(by_env) if envs is None else list(envs)
+    missing = [e for e in envs if e not in by_env]
+    if missing or not envs:
+        raise LsrlError(f"no runs for env(s) {', '.join(missing) or '(none given)'}; the results hold "
+                        f"{', '.join(by_env) or 'no runs'}")
+    ncols = max(1, min(ncols, len(envs)))
+    nrows = -(-len(envs) // ncols)
+    fig, axes = plt.subplots(2 * nrows, ncols, figsize=(3.6 * ncols, 4.6 * nrows), squeeze=False,
+                             gridspec_kw={"height_ratios": [3, 2] * nrows})
+    for i, env in enumerate(envs):
+        top, bottom = axes[2 * (i // ncols), i % ncols], axes[2 * (i // ncols) + 1, i % ncols]
+        for name, runs in _group(by_env[env]).items():
+            color = COLORS.get(runs[0].config.criterion)
+            _draw_reward(top, runs, color, name)
+            _draw_cost(bottom, runs, color, name)
+        _style_pair(top, bottom, ylabel="return" if i % ncols == 0 else "", legend=False)
+        if i % ncols:
+            bottom.set_ylabel("")
+        top.set_title(env.partition(":")[2] or env, fontsize=10)
+    for j in range(len(envs), nrows * ncols):
+        axes[2 * (j // ncols), j % ncols].axis("off")
+        axes[2 * (j // ncols) + 1, j % ncols].axis("off")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=9, frameon=False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
+
+
+def atari_summary(results, points: int = 50) -> dict[str, dict[str, np.ndarray]]:
+    """The numbers behind Fig. 3, per criterion label: mean HNS across games vs env steps, and the
+    switching cost normalised per game by None's final cost on that game, averaged across games.
+
+    Every game must have its None runs (the normaliser). Curves are seed-means per game, then means
+    over games, on a common grid of `points` env steps.
+    """
+    from .metrics import human_normalized_score
+
+    by_env = _group(results, key=lambda r: r.config.env)
+    if not by_env or not all(e.startswith("atari:") for e in by_env):
+        raise LsrlError("atari_summary needs Atari runs (env 'atari:<Game>')")
+    no_none = [e for e, runs in by_env.items() if not any(r.config.criterion == "none" for r in runs)]
+    if no_none:
+        raise LsrlError(f"normalising the switching cost needs the 'none' runs of every game; missing for "
+                        f"{', '.join(no_none)}")
+    horizon = min(r.config.total_steps for r in results)
+    grid = np.linspace(0, horizon, points)
+    per_label: dict[str, dict[str, list]] = {}
+    for env, runs in by_env.items():
+        game = env.partition(":")[2]
+        none_cost = np.mean([r.switching_cost for r in runs if r.config.criterion == "none"])
+        for name, group in _group(runs).items():
+            hns = np.mean([np.interp(grid, r.eval_curve[:, 0], human_normalized_score(game, r.eval_curve[:, 1]))
+                           for r in group], axis=0)
+            cost = np.mean([r.cost_curve(grid) for r in group], axis=0) / max(none_cost, 1.0)
+            entry = per_label.setdefault(name, {"hns": [], "cost": [], "criterion": group[0].config.criterion})
+            entry["hns"].append(hns)
+            entry["cost"].append(cost)
+    return {name: {"steps": grid, "hns": np.mean(e["hns"], axis=0), "cost": np.mean(e["cost"], axis=0),
+                   "games": len(e["hns"]), "criterion": e["criterion"]} for name, e in per_label.items()}
+
+
+def plot_atari_summary(results, path=None, title: str | None = None):
+    """Fig. 3: mean human-normalised score across games (left) and switching cost normalised by None (right, log)."""
+    plt = _pyplot(path)
+    summary = atari_summary(results)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    for name, s in summary.items():
+        color = COLORS.get(s["criterion"])
+        left.plot(s["steps"], s["hns"], color=color, label=name)
+        right.plot(s["steps"], np.maximum(s["cost"], 1e-5), color=color, label=name)
+    games = max(s["games"] for s in summary.values())
+    left.set_ylabel(f"human-normalised score\n(mean over {games} game{'s' * (games > 1)})")
+    right.set_ylabel("switching cost / None's")
+    right.set_yscale("log")
+    for ax in (left, right):
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3, which="both")
+    left.legend(fontsize=8, ncol=2)
+    if title:
+        fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_update_differences(record, path=None, title: str | None = None, smooth: int = 1):
+    """Fig. 2: action difference and feature similarity between successive online networks, per update.
+
+    `record` is a `diagnostics.UpdateDifferences`; `smooth` > 1 adds a running mean over that many points.
+    """
+    plt = _pyplot(path)
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    series = (("action difference", record.action_difference, "#ff7f0e"),
+              ("feature similarity", record.feature_similarity, "#d62728"))
+    for name, values, color in series:
+        ax.plot(record.steps, values, color=color, alpha=0.35 if smooth > 1 else 1.0, lw=0.8,
+                label=name if smooth <= 1 else f"{name} (per update)")
+        if smooth > 1 and len(values) >= smooth:
+            kernel = np.ones(smooth) / smooth
+            ax.plot(record.steps[smooth - 1:], np.convolve(values, kernel, mode="valid"), color=color,
+                    label=f"{name} (mean of {smooth})")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("between successive online networks")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return _finish(fig, path)

@@ -226,9 +226,13 @@ class PrioritizedReplay:
         """A prioritised batch with importance-sampling weights (N P(i))^-beta / max, or a uniform one."""
         if self.tree.total <= 0:
             raise ValueError("the replay holds no complete transition yet")
-        if not self.prioritized:
-            valid = np.flatnonzero(self.tree.get(np.arange(self.size)) > 0)
-            return self.get(self.rng.choice(valid, size=batch_size))
+        if not self.prioritized:  # uniform over complete transitions: redraw the few that are not
+            idx = self.rng.integers(0, self.size, size=batch_size)
+            bad = self.tree.get(idx) <= 0
+            while bad.any():
+                idx[bad] = self.rng.integers(0, self.size, size=int(bad.sum()))
+                bad = self.tree.get(idx) <= 0
+            return self.get(idx)
         idx = self.tree.sample(batch_size, self.rng)
         probs = self.tree.get(idx) / self.tree.total
         weights = (self.size * probs) ** -beta

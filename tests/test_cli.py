@@ -22,7 +22,7 @@ def test_exercises_are_up_to_date_via_the_cli(capsys, monkeypatch):
     (["run", "--criterion", "feature", "--set", "sigma_f=1.5"], "sigma_f must lie in [0, 1]"),
     (["run", "--criterion", "fix", "--set", "n=-5"], "n must be a positive integer"),
     (["run", "--criterion", "fix", "--set", "sigma_f=0.5"], "'sigma_f' is a parameter of criterion 'feature'"),
-    (["run", "--criterion", "fix", "--env", "pong"], "unknown env 'pong'; choose one of"),
+    (["run", "--criterion", "fix", "--env", "pong"], "unknown env 'pong' (did you mean 'atari:Pong'?)"),
     (["run", "--criterion", "fix", "--set", "oops"], "--set takes name=value"),
     (["compare", "--criteria", "none,fix", "--jobs", "0", "--preset", "smoke"], "--jobs must be >= 1"),
 ])
@@ -59,4 +59,4 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert rows == ["none", "fix"]
     assert (out / "comparison.png").stat().st_size > 10_000
     assert (out / "rsi_table.txt").read_text().strip() in printed
-    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["fix-seed0", "none-seed0"]
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["gymic-fix-smoke-seed0", "gymic-none-smoke-seed0"]

@@ -1,10 +1,16 @@
-"""Environments of the benchmark and `make_env` (paper Sec. 5.1; SPEC §4).
+"""Environments of the benchmark and `make_env` (paper Sec. 5; SPEC §4).
 
-Importing lsrl_lab registers `gymnasium.make("lsrl_lab/GYMIC-v0")`. `make_env(name)` is the factory the
-experiments use; it returns the bare env (no Gymnasium checker wrappers on the hot path).
+Names: "gymic" (the synthetic sepsis simulator), "atari:<Game>" for the 56 ALE games in ALE's
+CamelCase spelling ("atari:Pong", "atari:MontezumaRevenge"), and "mujoco:<Task>" for Swimmer,
+HalfCheetah, Ant, Walker2d, Hopper and Humanoid (Gymnasium's v5 tasks). `make_env(name)` builds the
+training env, `make_env(name, evaluation=True)` the evaluation one (Atari: full games, no life-loss
+terminal). The bare envs are returned: no Gymnasium checker wrappers on the hot path.
+Importing lsrl_lab registers `gymnasium.make("lsrl_lab/GYMIC-v0")`.
 """
 
 from __future__ import annotations
+
+import difflib
 
 import gymnasium
 
@@ -14,24 +20,97 @@ GYMIC_ID = "lsrl_lab/GYMIC-v0"
 if GYMIC_ID not in gymnasium.registry:
     gymnasium.register(id=GYMIC_ID, entry_point="lsrl_lab.envs.gymic:GymicEnv")
 
-ENVS = ("gymic",)  # the Atari and MuJoCo domains come with their own issues
+DOMAINS = ("gymic", "atari", "mujoco")
+MUJOCO_TASKS = ("Swimmer", "HalfCheetah", "Ant", "Walker2d", "Hopper", "Humanoid")
+MUJOCO_INSTALL = 'pip install "lsrl_lab[mujoco]"'
+
+
+def _choices(options, given) -> str:
+    close = difflib.get_close_matches(given, options, n=3, cutoff=0.5)
+    return f" (did you mean {', '.join(close)}?)" if close else ""
+
+
+def _mujoco_task(task: str) -> str:
+    by_key = {t.lower(): t for t in MUJOCO_TASKS}
+    key = task.strip().lower().replace("_", "").replace("-v5", "")
+    if key not in by_key:
+        raise LsrlError(f"unknown MuJoCo task {task!r}{_choices(MUJOCO_TASKS, task)}; "
+                        f"choose one of: {', '.join(MUJOCO_TASKS)}")
+    return by_key[key]
+
+
+def canonical_env(name: str) -> str:
+    """The canonical spelling of an env name: "gymic", "atari:Pong", "mujoco:HalfCheetah".
+
+    Accepts any case and the data table's snake_case game names ("atari:montezuma_revenge").
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise LsrlError(f"env must be a name like 'gymic', 'atari:Pong' or 'mujoco:Hopper', got {name!r}")
+    domain, _, rest = name.strip().partition(":")
+    domain = domain.lower()
+    if domain == "gymic" and not rest:
+        return "gymic"
+    if domain == "atari" and rest:
+        from .atari import resolve_game
+        return f"atari:{resolve_game(rest)}"
+    if domain == "mujoco" and rest:
+        return f"mujoco:{_mujoco_task(rest)}"
+    hint = ""
+    for prefix in ("atari", "mujoco"):  # a bare game or task name: say which prefix it needs
+        try:
+            hint = f" (did you mean {canonical_env(f'{prefix}:{name.strip()}')!r}?)"
+            break
+        except LsrlError:
+            pass
+    raise LsrlError(f"unknown env {name!r}{hint}; use 'gymic', 'atari:<Game>' (one of the 56 games in "
+                    f"lsrl_lab.envs.atari.GAMES, e.g. 'atari:Pong') or 'mujoco:<Task>' with Task one of "
+                    f"{', '.join(MUJOCO_TASKS)}")
 
 
 def domain_of(name: str) -> str:
-    """The domain ("gymic") an env name belongs to; presets are per domain."""
-    if not isinstance(name, str) or name.lower() not in ENVS:
-        raise LsrlError(f"unknown env {name!r}; choose one of: {', '.join(ENVS)}")
-    return name.lower()
+    """The domain ("gymic", "atari" or "mujoco") an env name belongs to; presets are per domain."""
+    return canonical_env(name).partition(":")[0]
 
 
-def _gymic():
+def task_of(name: str) -> str:
+    """The game or task part of an env name ("Pong" for "atari:Pong"; "gymic" for GYMIC)."""
+    domain, _, rest = canonical_env(name).partition(":")
+    return rest or domain
+
+
+def _gymic(_task, evaluation):
     from .gymic import GymicEnv
     return GymicEnv()
 
 
-FACTORIES = {"gymic": _gymic}
+def _atari(game, evaluation):
+    from .atari import make_atari
+    return make_atari(game, evaluation=evaluation)
 
 
-def make_env(name: str):
-    """A fresh environment instance for `name` (e.g. "gymic")."""
-    return FACTORIES[domain_of(name)]()
+def _route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to Python's `warnings` instead of a MUJOCO_LOG.TXT in the working folder."""
+    import warnings
+
+    import mujoco
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(lambda msg: warnings.warn(f"MuJoCo: {msg}", RuntimeWarning, stacklevel=2))
+
+
+def _mujoco(task, evaluation):
+    try:
+        import imageio  # noqa: F401  (Gymnasium's MuJoCo package imports it)
+        import mujoco  # noqa: F401
+    except ImportError as e:
+        raise LsrlError(f"the MuJoCo tasks need the mujoco extra ({e.name} is missing): {MUJOCO_INSTALL}") from None
+    _route_mujoco_warnings()
+    return gymnasium.make(f"{task}-v5", disable_env_checker=True)
+
+
+FACTORIES = {"gymic": _gymic, "atari": _atari, "mujoco": _mujoco}
+
+
+def make_env(name: str, evaluation: bool = False):
+    """A fresh environment for `name` ("gymic", "atari:Pong", "mujoco:Hopper"); see the module docstring."""
+    domain, _, task = canonical_env(name).partition(":")
+    return FACTORIES[domain](task, evaluation)

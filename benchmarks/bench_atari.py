@@ -1,0 +1,77 @@
+"""Throughput of deterministic Rainbow on Atari (Pong): the env alone, acting alone, an update alone,
+the training loop under `none` against that compute bound, and each criterion relative to `none`.
+
+    python benchmarks/bench_atari.py [--repeats 3] [--steps 3000] [--learning-starts 1000] [--threads 1]
+
+The loop runs the paper preset (Nature CNN, batch 32, one update per 4 env steps, PER, count bonus)
+with a shortened warm-up so that most of the measured steps learn; evaluation is left out of the
+timing (one game at the end only). The last lines project the cost of one paper run (3M agent steps)
+and of the 56-game x 6-criterion x 3-seed benchmark on this machine. The replay's memory is measured
+by bench_atari_memory.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
+                    median_of, report_loop_and_criteria, seconds_per_env_step, update_seconds)
+
+import lsrl_lab
+
+ENV = "atari:Pong"
+
+
+def timed(fn) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--steps", type=int, default=3_000, help="env steps per training loop")
+    p.add_argument("--learning-starts", type=int, default=1_000)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train() uses 1 by default)")
+    p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
+                   help="criteria to time against none (comma-separated; '' for none)")
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    print(machine_line(args.repeats))
+
+    def make(criterion, **extra):
+        return lsrl_lab.make_config(ENV, criterion, preset="paper", total_steps=args.steps,
+                                    learning_starts=args.learning_starts, eval_every=args.steps,
+                                    eval_episodes=1, replay_capacity=50_000, progress=False,
+                                    torch_threads=args.threads, **extra)
+
+    env_s = median_of(args.repeats, lambda: env_seconds_per_step(ENV, 5_000))
+    print(f"Pong env alone (84x84 grey, action repeat 4, max-pool): {1 / env_s:,.0f} agent steps/s "
+          f"({env_s * 1e3:.2f} ms)")
+    agent, obs = filled_agent(make("none"), 2_000)
+    act_s = median_of(args.repeats, lambda: act_seconds(agent, obs, 300))
+    upd_s = median_of(args.repeats, lambda: update_seconds(agent, 30))
+    print(f"acting alone (Nature CNN, batch 1): {act_s * 1e3:.2f} ms/step")
+    print(f"update alone (batch 32, sampling included): {upd_s * 1e3:.1f} ms")
+    states = agent.recent_states(512, 10_000, np.random.default_rng(0))
+    checks = {"policy check (2 full passes over 512 states)": lambda: agent.policy_difference(states),
+              "feature check (2 encoder passes over 512 states)":
+                  lambda: (agent.features("deployed", states), agent.features("online", states))}
+    for name, fn in checks.items():
+        print(f"{name}: {median_of(args.repeats, lambda: timed(fn)) * 1e3:.0f} ms")
+
+    criteria = [c for c in args.criteria.split(",") if c]
+    report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
+                             criteria=["none", *criteria])
+    per_step = seconds_per_env_step(env_s, act_s, upd_s, 1 / 4)
+    print(f"projected paper run (3M agent steps, compute bound under none): {hours(3_000_000, per_step)}; "
+          f"56 games x 6 criteria x 3 seeds = 1008 runs: {hours(1008 * 3_000_000, per_step)} of one core")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,126 @@
+"""What the throughput benchmarks share: the machine line, medians, and each part of the loop timed alone.
+
+Each bench_*.py measures (i) the env alone, (ii) acting alone, (iii) the agent's updates alone, and
+(iv) the whole loop (Alg. 1) under `none`, and compares (iv) with the compute bound (i) + (ii) + (iii)
+summed per env step; then every criterion's loop SPS relative to `none`'s.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from lsrl_lab.envs import make_env  # noqa: E402
+from lsrl_lab.experiment import build_agent  # noqa: E402
+from lsrl_lab.loop import FrameStack, run  # noqa: E402
+
+CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+
+
+def machine_line(repeats: int) -> str:
+    return (f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+            f"torch {torch.__version__} ({torch.get_num_threads()} thread(s)), "
+            f"python {platform.python_version()}; each figure the median of {repeats} runs")
+
+
+def median_of(repeats: int, fn):
+    return statistics.median(fn() for _ in range(repeats))
+
+
+def env_seconds_per_step(env_name: str, n: int) -> float:
+    """The env alone, stepped with uniformly random actions."""
+    env = make_env(env_name)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(n)]
+    env.reset(seed=0)
+    t = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return (time.perf_counter() - t) / n
+
+
+def filled_agent(config, steps: int):
+    """An agent whose replay holds `steps` random transitions of the config's env; returns (agent, obs)."""
+    env = make_env(config.env)
+    agent = build_agent(config, env)
+    stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
+    env.action_space.seed(1)
+    obs, h = stacker.reset(env.reset(seed=1)[0]), 0
+    for _ in range(steps):
+        a = env.action_space.sample()
+        frame, r, term, trunc, _ = env.step(a)
+        agent.observe(obs, a, r, frame, h, term, trunc)
+        if term or trunc:
+            obs, h = stacker.reset(env.reset()[0]), 0
+        else:
+            obs, h = stacker.push(frame), h + 1
+    return agent, obs
+
+
+def act_seconds(agent, obs, n: int) -> float:
+    """The deployed policy acting alone at batch 1 (after warm-up: SAC samples from its actor)."""
+    t = time.perf_counter()
+    for _ in range(n):
+        agent.act(obs)
+    return (time.perf_counter() - t) / n
+
+
+def update_seconds(agent, n: int) -> float:
+    """One gradient update alone, sampling included."""
+    batch = agent.config.minibatch_size
+    t = time.perf_counter()
+    for _ in range(n):
+        agent.learn(agent.replay.sample(batch, 0.5))
+    return (time.perf_counter() - t) / n
+
+
+def loop_sps(config) -> tuple[float, int]:
+    """One training loop (Alg. 1) as `train` runs it; returns (env steps/s, updates)."""
+    env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
+    agent = build_agent(config, env)
+    out = run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
+              eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed)
+    return config.total_steps / out.wall_time, out.updates
+
+
+def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s: float, upd_s: float,
+                             learning_starts: int, criteria=CRITERIA) -> None:
+    """Print the loop's SPS under none against its compute bound, then each criterion relative to none.
+
+    `make(criterion)` builds the benchmark's config for a criterion. Acting during the warm-up costs
+    the same as after it for Rainbow; for SAC the warm-up acts uniformly at random (cheaper), which
+    makes this bound slightly pessimistic.
+    """
+    runs = [loop_sps(make("none")) for _ in range(repeats)]
+    sps = statistics.median(r[0] for r in runs)
+    updates = runs[0][1]
+    bound_s = steps * (env_s + act_s) + updates * upd_s
+    bound = steps / bound_s
+    print(f"loop under none: {sps:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting per step, "
+          f"{updates} updates in {steps} env steps of which {learning_starts} warm-up) "
+          f"-> {sps / bound:.1%} of bound")
+    for name in criteria:
+        if name == "none":
+            continue
+        c_sps = median_of(repeats, lambda: loop_sps(make(name))[0])
+        print(f"  {name:<10} {c_sps:,.1f} SPS = {c_sps / sps:.1%} of none (target >= 95%)")
+
+
+def seconds_per_env_step(env_s: float, act_s: float, upd_s: float, updates_per_step: float) -> float:
+    """Per env step of learning: env + acting + the share of an update."""
+    return env_s + act_s + updates_per_step * upd_s
+
+
+def hours(steps: int, per_step_s: float) -> str:
+    return f"{steps * per_step_s / 3600:,.1f} h"
+

@@ -1,0 +1,378 @@
+"""Soft actor-critic with a fixed temperature for the MuJoCo tasks (Sec. 3, App. B, Table 'SAC'; SPEC §3).
+
+Twin Q networks with Polyak-averaged targets (tau = 0.005 after every gradient update), a tanh-squashed
+diagonal Gaussian actor, 2 x 256 ReLU MLPs everywhere, Adam lr 1e-3, fixed alpha = 0.2 (Humanoid 0.05),
+gamma 0.99, uniform replay of 1M, batches of 128, 10K uniform-random warm-up env steps, then 50 gradient
+updates every 50 env steps ("50/50"). No count bonus.
+
+Low switching cost (Alg. 1): there are two actors. `online` is trained, and it is the policy inside the
+SAC losses (including the next action a' ~ pi_onl(x') of the critic target); `deployed` is the only one
+that ever acts, and `deploy()` copies online into it in place. The critics belong to learning only.
+
+Conventions:
+- The actor outputs (mean, log_std) of u = pre-tanh action; log_std is clamped to [log_std_min,
+  log_std_max] = [-20, 2] (the usual SAC range). The squashed action tanh(u) in [-1, 1]^d is scaled
+  to the env's Box bounds: a_env = center + half_range * tanh(u).
+- The critics see actions in tanh space [-1, 1] (replay actions, stored in env units, are mapped back),
+  so one critic input scale serves every task's bounds.
+- log pi(a|x) is the density of tanh(u) in [-1, 1]^d, without the Jacobian of the scaling to env
+  bounds. Implementations that score actions in env units (pranz24's pytorch-soft-actor-critic, CleanRL)
+  subtract c = sum_i log(half_range_i) as well. That c leaves the actor's gradient alone but enters the
+  critic target as an offset of gamma * alpha * c on every bootstrapped step: zero for bounds of +-1 (Swimmer,
+  HalfCheetah, Ant, Walker2d, Hopper), about -0.77 per step on Humanoid (17 dims of +-0.4, alpha 0.05).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from ..errors import LsrlError
+from ..replay import Batch, PrioritizedReplay
+from .networks import FEATURE_LAYERS, MLPEncoder
+
+LOG2 = math.log(2.0)
+HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Hyper-parameters of SAC (App. B, Table 'Hyper-parameters of SAC algorithms on MuJoCo')."""
+
+    lr: float = 1e-3
+    """Adam learning rate of the actor and of the critics (Swimmer 3e-4)."""
+    alpha: float = 0.2
+    """Fixed entropy temperature (Humanoid 0.05); no automatic tuning."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak coefficient: target <- (1 - tau) target + tau online, after every gradient update."""
+    minibatch_size: int = 128
+    """Transitions per gradient update."""
+    replay_capacity: int = 1_000_000
+    """Replay entries (about one per env step)."""
+    learning_starts: int = 10_000
+    """Env steps of uniform-random warm-up actions; no update at or before this step."""
+    update_every: int = 50
+    """Env steps between bursts of gradient updates."""
+    gradient_steps: int = 50
+    """Gradient updates per burst ("50/50": 50 updates every 50 env steps)."""
+    hidden: int = 256
+    """Units of every hidden layer (actor and critics)."""
+    layers: int = 2
+    """Hidden layers of every MLP."""
+    log_std_min: float = -20.0
+    """Lower clamp of the actor's log standard deviation."""
+    log_std_max: float = 2.0
+    """Upper clamp of the actor's log standard deviation."""
+    stack: int = 1
+    """States stacked into one observation (MuJoCo: 1)."""
+    fused_adam: bool = True
+    """Use torch's fused Adam kernel (same maths, faster on CPU where available)."""
+
+    def __post_init__(self):
+        for name in ("minibatch_size", "replay_capacity", "update_every", "gradient_steps", "hidden",
+                     "layers", "stack"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+                raise LsrlError(f"{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.learning_starts, (int, np.integer)) or self.learning_starts < 0:
+            raise LsrlError(f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
+        if self.replay_capacity <= self.stack + 1:
+            raise LsrlError(f"replay_capacity ({self.replay_capacity}) must exceed stack + 1 = {self.stack + 1}")
+        if not self.lr > 0:
+            raise LsrlError(f"lr must be positive, got {self.lr}")
+        if not self.alpha >= 0:
+            raise LsrlError(f"alpha (the temperature) must be >= 0, got {self.alpha}")
+        if not 0 <= self.gamma <= 1:
+            raise LsrlError(f"gamma must lie in [0, 1], got {self.gamma}")
+        if not 0 < self.tau <= 1:
+            raise LsrlError(f"tau must lie in (0, 1], got {self.tau}")
+        if not self.log_std_min < self.log_std_max:
+            raise LsrlError(f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
+
+
+# --- the maths as pure functions --------------------------------------------------------------------
+def tanh_gaussian_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """log pi(a) of a = tanh(u), u ~ N(mean, exp(log_std)^2) per dimension, summed over the last axis.
+
+    log pi(a) = sum_i [log N(u_i; mean_i, std_i^2) - log(1 - tanh(u_i)^2)], the second term being the
+    change of variables of the tanh. It is computed as log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)),
+    exact and finite for any u (the naive form gives log(0) = -inf once tanh(u) rounds to +-1, about
+    |u| > 9 in float32). The density is that of tanh(u) in [-1, 1]^d, before scaling to the env bounds.
+
+    Args:
+        pre_tanh: (..., d) samples u.
+        mean, log_std: (..., d) parameters of the Gaussian of u.
+
+    Returns:
+        (...,) log-densities.
+    """
+    z = (pre_tanh - mean) * torch.exp(-log_std)
+    gaussian = -0.5 * z * z - log_std - HALF_LOG_2PI
+    log_det = 2.0 * (LOG2 - pre_tanh - F.softplus(-2.0 * pre_tanh))
+    return (gaussian - log_det).sum(-1)
+
+
+def sac_target(reward: torch.Tensor, discount: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
+               next_log_prob: torch.Tensor, alpha: float) -> torch.Tensor:
+    """The soft Bellman target y = r + discount * (min(Q1'(x', a'), Q2'(x', a')) - alpha log pi(a'|x')).
+
+    `discount` is gamma, or 0 where x' is terminal (a truncated episode still bootstraps), so the soft
+    value of a terminal state is never added. All arguments are (B,) tensors.
+    """
+    return reward + discount * (torch.minimum(next_q1, next_q2) - alpha * next_log_prob)
+
+
+# --- networks -------------------------------------------------------------------------------------
+class TanhGaussianActor(nn.Module):
+    """pi(a|x): an MLP encoder (layers x hidden ReLU) and one linear head giving mean and log_std of u.
+
+    The encoder output is the actor's last hidden layer, the f(x) of the feature criterion.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: int, layers: int, log_std_min: float,
+                 log_std_max: float):
+        super().__init__()
+        self.encoder = MLPEncoder(obs_dim, hidden, layers)
+        self.head = nn.Linear(hidden, 2 * act_dim)
+        self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
+
+    def forward(self, x: torch.Tensor):
+        """(mean, log_std) of the pre-tanh Gaussian, each (B, act_dim); log_std clamped."""
+        mean, log_std = self.head(self.encoder(x)).chunk(2, dim=-1)
+        return mean, log_std.clamp(self.log_std_min, self.log_std_max)
+
+    def linear_layers(self):
+        """[(weight, bias), ...] of the hidden layers then the head, or None if the encoder is not a plain
+        Linear/ReLU stack. `act` runs these with F.linear + relu: the same ops as `forward` without the
+        per-module call overhead (most of its ~55 us at batch 1), on the very tensors `deploy` writes."""
+        modules = list(self.encoder.net)
+        if len(modules) % 2 or [type(m) for m in modules] != [nn.Linear, nn.ReLU] * (len(modules) // 2):
+            return None
+        return [(m.weight, m.bias) for m in modules if isinstance(m, nn.Linear)] + [(self.head.weight, self.head.bias)]
+
+    def features(self, x: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
+        """f(x): the last hidden layer. "encoder" and "hidden" name the same layer for an MLP actor."""
+        if layer not in FEATURE_LAYERS:
+            raise ValueError(f"unknown feature layer {layer!r}; choose one of {FEATURE_LAYERS}")
+        return self.encoder(x)
+
+
+def q_network(input_dim: int, hidden: int, layers: int) -> nn.Sequential:
+    """Q(x, a) on the concatenated [x; a]: layers x hidden ReLU units, then one linear output."""
+    dims = [input_dim] + [hidden] * layers
+    body = [m for a, b in zip(dims, dims[1:]) for m in (nn.Linear(a, b), nn.ReLU())]
+    return nn.Sequential(*body, nn.Linear(hidden, 1))
+
+
+class SACAgent:
+    """Online and deployed actors, twin critics with their Polyak targets, and a uniform replay.
+
+    Only `deployed` acts (Alg. 1); `online` and the critics learn; `deploy()` copies online into deployed.
+
+    Args:
+        config: the hyper-parameters.
+        obs_shape: shape of one env observation (MuJoCo: (obs_dim,)).
+        action_low, action_high: the env's Box bounds, (act_dim,) each (Humanoid: +-0.4).
+        total_steps: the run's env-step budget (kept for the loop; SAC anneals nothing).
+        seed: seeds the network initialisation, the warm-up actions, the actor's sampling and the replay.
+    """
+
+    discrete = False
+
+    def __init__(self, config: SACConfig, obs_shape, action_low, action_high, total_steps: int, seed: int = 0):
+        low = np.asarray(action_low, dtype=np.float64)
+        high = np.asarray(action_high, dtype=np.float64)
+        if low.ndim != 1 or low.shape != high.shape or low.size == 0:
+            raise LsrlError(f"action bounds must be two equal 1-D arrays, got shapes {low.shape} and {high.shape}")
+        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)):
+            raise LsrlError(f"action bounds must be finite with low < high, got low={low}, high={high}")
+        self.config = config
+        self.total_steps = int(total_steps)
+        self.stack = config.stack
+        self.frame_dtype = np.float32
+        self.obs_shape = (config.stack, *obs_shape)
+        self.obs_dim = int(np.prod(self.obs_shape))
+        self.action_vector_dim = act_dim = int(low.size)
+        self.action_low, self.action_high = low.astype(np.float32), high.astype(np.float32)
+        self._low_t, self._high_t = torch.from_numpy(self.action_low), torch.from_numpy(self.action_high)
+        self._center = torch.from_numpy(((high + low) / 2).astype(np.float32))
+        self._half_range = torch.from_numpy(((high - low) / 2).astype(np.float32))
+
+        rng = np.random.default_rng(seed)
+        with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
+            torch.manual_seed(int(rng.integers(2**62)))
+            self.online = self._actor()
+            self.q1 = q_network(self.obs_dim + act_dim, config.hidden, config.layers)
+            self.q2 = q_network(self.obs_dim + act_dim, config.hidden, config.layers)
+        self.deployed = copy.deepcopy(self.online)
+        self.q1_target, self.q2_target = copy.deepcopy(self.q1), copy.deepcopy(self.q2)
+        for net in (self.deployed, self.q1_target, self.q2_target):
+            net.requires_grad_(False)
+        self._online_params = list(self.online.parameters())
+        self._deployed_params = list(self.deployed.parameters())
+        self._deployed_layers = self.deployed.linear_layers()
+        self._critic_params = list(self.q1.parameters()) + list(self.q2.parameters())
+        self._target_params = list(self.q1_target.parameters()) + list(self.q2_target.parameters())
+        kwargs = {"fused": True} if config.fused_adam else {}
+        self.actor_optimizer = torch.optim.Adam(self._online_params, lr=config.lr, **kwargs)
+        self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=config.lr, **kwargs)
+
+        self.rng = rng  # warm-up actions
+        self.generator = torch.Generator().manual_seed(int(rng.integers(2**62)))  # the actors' sampling
+        self.replay = PrioritizedReplay(
+            config.replay_capacity, tuple(obs_shape), np.float32, stack=config.stack, multi_step=1,
+            gamma=config.gamma, action_shape=(act_dim,), action_dtype=np.float32, prioritized=False,
+            seed=int(rng.integers(2**31)))
+        self.updates = 0
+        self.env_steps = 0
+        self.last_losses: dict = {}
+
+    def _actor(self) -> TanhGaussianActor:
+        c = self.config
+        return TanhGaussianActor(self.obs_dim, self.action_vector_dim, c.hidden, c.layers, c.log_std_min,
+                                 c.log_std_max)
+
+    def _to_env(self, squashed: torch.Tensor) -> torch.Tensor:
+        """tanh(u) in [-1, 1] -> env units, clamped so that round-off never leaves [low, high]."""
+        return torch.clamp(torch.addcmul(self._center, squashed, self._half_range), self._low_t, self._high_t)
+
+    # --- acting: only the deployed actor touches the environment -----------------------------------
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """a_k for observation obs of shape (stack, *obs_shape), in env units, float32 (act_dim,).
+
+        Training (deterministic=False): uniform in [low, high] during the first `learning_starts` env
+        steps, then a sample of the deployed actor. deterministic=True (evaluation): the deployed
+        actor's tanh(mean), never random.
+        """
+        if not deterministic and self.env_steps < self.config.learning_starts:
+            return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
+        with torch.inference_mode():
+            x = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)
+            if self._deployed_layers is None:
+                mean, log_std = self.deployed(x)
+            else:  # the same maths as self.deployed(x), minus nn.Module call overhead
+                *hidden, (w, b) = self._deployed_layers
+                for hw, hb in hidden:
+                    x = torch.relu(F.linear(x, hw, hb))
+                mean, log_std = F.linear(x, w, b).chunk(2, dim=-1)
+            if not deterministic:
+                noise = torch.randn(mean.shape, generator=self.generator)
+                log_std = log_std.clamp(self.config.log_std_min, self.config.log_std_max)
+                mean = torch.addcmul(mean, log_std.exp(), noise)
+            return self._to_env(torch.tanh(mean[0])).numpy()
+
+    # --- learning --------------------------------------------------------------------------------
+    def observe(self, obs: np.ndarray, action, reward: float, next_frame: np.ndarray, h: int,
+                terminated: bool, truncated: bool) -> None:
+        """Store x_k (its newest frame), a_k (env units) and r_k; close the episode in the replay at its end."""
+        self.replay.add(obs[-1], action, reward, h)
+        if terminated or truncated:
+            self.replay.end_episode(next_frame, terminated)
+        self.env_steps += 1
+
+    def update(self, step: int) -> bool:
+        """`gradient_steps` updates every `update_every` env steps after warm-up; returns whether it learned.
+
+        The burst's minibatches are drawn together (one uniform draw of gradient_steps x minibatch_size
+        transitions, with replacement, then split): the same distribution as one `replay.sample` per
+        update, since the replay does not change within a burst, at one scan of the ring instead of 50.
+        """
+        c = self.config
+        if step <= c.learning_starts or step % c.update_every != 0 or self.replay.tree.total <= 0:
+            return False
+        b = c.minibatch_size
+        big = self.replay.sample(c.gradient_steps * b)
+        fields = [f.name for f in dataclasses.fields(Batch)]
+        for i in range(c.gradient_steps):
+            part = slice(i * b, (i + 1) * b)
+            self.learn(Batch(**{name: getattr(big, name)[part] for name in fields}))
+        return True
+
+    def learn(self, batch) -> dict:
+        """One SAC gradient step: both critics, then the online actor, then the Polyak step of the targets.
+
+        Returns the losses {"critic": sum of the two critics' MSE, "actor": E[alpha log pi - min Q],
+        "log_prob": mean log pi of the actor's fresh actions}.
+        """
+        c = self.config
+        obs = torch.from_numpy(batch.obs).flatten(1).float()
+        next_obs = torch.from_numpy(batch.next_obs).flatten(1).float()
+        action = (torch.from_numpy(batch.action) - self._center) / self._half_range  # env units -> [-1, 1]
+        reward = torch.from_numpy(batch.returns)
+        discount = torch.from_numpy(batch.discount)
+        noise = torch.randn((2, len(reward), self.action_vector_dim), generator=self.generator)
+
+        with torch.no_grad():  # a' ~ pi_onl(x') and the target twins
+            mean, log_std = self.online(next_obs)
+            u = torch.addcmul(mean, log_std.exp(), noise[0])
+            next_in = torch.cat([next_obs, torch.tanh(u)], 1)
+            y = sac_target(reward, discount, self.q1_target(next_in).squeeze(1),
+                           self.q2_target(next_in).squeeze(1), tanh_gaussian_log_prob(u, mean, log_std), c.alpha)
+        x_a = torch.cat([obs, action], 1)
+        critic_loss = F.mse_loss(self.q1(x_a).squeeze(1), y) + F.mse_loss(self.q2(x_a).squeeze(1), y)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+
+        mean, log_std = self.online(obs)  # reparameterised a ~ pi_onl(x), scored by the updated critics
+        u = torch.addcmul(mean, log_std.exp(), noise[1])
+        log_prob = tanh_gaussian_log_prob(u, mean, log_std)
+        pi_in = torch.cat([obs, torch.tanh(u)], 1)
+        q_pi = torch.minimum(self.q1(pi_in), self.q2(pi_in)).squeeze(1)
+        actor_loss = (c.alpha * log_prob - q_pi).mean()
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward(inputs=self._online_params)  # no gradient for the critics' weights
+        self.actor_optimizer.step()
+
+        with torch.no_grad():  # target <- target + tau (online - target) = (1 - tau) target + tau online
+            torch._foreach_lerp_(self._target_params, self._critic_params, c.tau)
+        self.updates += 1
+        self.last_losses = {"critic": critic_loss.item(), "actor": actor_loss.item(),
+                            "log_prob": log_prob.detach().mean().item()}
+        return self.last_losses
+
+    def deploy(self) -> None:
+        """theta_dep <- theta_onl for the actor (Alg. 1, line 7): an in-place parameter copy."""
+        with torch.no_grad():
+            torch._foreach_copy_(self._deployed_params, self._online_params)
+
+    # --- what the criteria read (Alg. 2) ---------------------------------------------------------
+    def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
+        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()
+
+    def policy_difference(self, states: torch.Tensor) -> float:
+        """delta of the continuous policy criterion: KL(pi_onl || pi_dep) of the pre-tanh Gaussians,
+        averaged over the batch and the action dimensions (SPEC §2)."""
+        from ..criteria.functional import gaussian_kl
+        with torch.inference_mode():
+            mean_onl, log_std_onl = self.online(states)
+            mean_dep, log_std_dep = self.deployed(states)
+            return float(gaussian_kl(mean_onl, log_std_onl, mean_dep, log_std_dep).mean())
+
+    def features(self, network: str, states: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
+        """f_dep(x) or f_onl(x) (network = "deployed" / "online"): the actor's last hidden layer, (B, hidden).
+
+        The authors' SAC code read the actor's last hidden layer, and for an MLP actor that is also the
+        paper's "final hidden layer", so layer="encoder" and layer="hidden" give the same features.
+        """
+        nets = {"deployed": self.deployed, "online": self.online}
+        if network not in nets:
+            raise ValueError(f"unknown network {network!r}; choose 'deployed' or 'online'")
+        with torch.inference_mode():
+            return nets[network].features(states, layer)
+
+    def action_vector(self, action) -> np.ndarray:
+        """The action as it enters psi = [phi(x), a] and the [x; a] hash: the env action, float32 (act_dim,)."""
+        vector = np.asarray(action, dtype=np.float32).reshape(-1)
+        if vector.size != self.action_vector_dim:
+            raise ValueError(f"expected an action of {self.action_vector_dim} numbers, got {vector.size}")
+        return vector

@@ -1,0 +1,71 @@
+"""Tests of the figures (lsrl_lab.plots): Fig. 3's numbers worked by hand, Figs. 1/2/4/5 drawn from runs."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+from lsrl_lab import make_config, plots
+from lsrl_lab.diagnostics import UpdateDifferences
+from lsrl_lab.errors import LsrlError
+from lsrl_lab.experiment import RunResult
+
+
+def _run(env, criterion, curve, switches, total=100, seed=0):
+    cfg = make_config(env=env, criterion=criterion, preset="smoke", seed=seed, total_steps=total)
+    return RunResult(config=cfg, switch_steps=np.asarray(switches, dtype=np.int64),
+                     switch_forced=np.zeros(len(switches), dtype=bool),
+                     switch_statistic=np.full(len(switches), np.nan),
+                     eval_curve=np.asarray(curve, dtype=np.float64), episode_returns=np.zeros((0, 2)),
+                     trace=np.zeros((0, 2)))
+
+
+@pytest.fixture(scope="module")
+def atari_runs():
+    # data table: pong random -17.95, human 15.46; breakout random 1.77, human 27.86
+    return [
+        _run("atari:Pong", "none", [(0, -17.95), (100, 15.46)], range(10, 101, 10)),   # HNS 0 -> 1, cost 10
+        _run("atari:Breakout", "none", [(0, 1.77), (100, 27.86)], [25, 50, 75, 100]),  # HNS 0 -> 1, cost 4
+        _run("atari:Pong", "feature", [(0, -17.95), (100, -1.245)], [50]),            # HNS 0 -> .5
+        _run("atari:Breakout", "feature", [(0, 1.77), (100, 1.77)], []),              # HNS 0
+    ]
+
+
+def test_atari_summary_by_hand(atari_runs):
+    s = plots.atari_summary(atari_runs, points=11)  # grid 0, 10, ..., 100
+    np.testing.assert_allclose(s["None"]["steps"], np.arange(0, 101, 10))
+    # mean HNS over the two games: None rises 0 -> 1; Feature (.5 t/100 + 0) / 2 -> .25 at the end
+    np.testing.assert_allclose(s["None"]["hns"], np.linspace(0, 1, 11), atol=1e-12)
+    np.testing.assert_allclose(s["Feature"]["hns"][[0, 5, 10]], [0.0, 0.125, 0.25], atol=1e-12)
+    # cost / None's final cost per game, then the mean over games:
+    # at 60: None (6/10 + 2/4)/2 = .55; Feature (1/10 + 0)/2 = .05; at 40: Feature 0
+    np.testing.assert_allclose(s["None"]["cost"][[4, 6, 10]], [(0.4 + 0.25) / 2, 0.55, 1.0])
+    np.testing.assert_allclose(s["Feature"]["cost"][[4, 6, 10]], [0.0, 0.05, 0.05])
+    assert s["Feature"]["games"] == 2
+
+
+def test_atari_summary_needs_none_for_every_game(atari_runs):
+    with pytest.raises(LsrlError, match="Breakout"):
+        plots.atari_summary([r for r in atari_runs if r.config.env != "atari:Breakout"
+                             or r.config.criterion != "none"])
+    with pytest.raises(LsrlError, match="Atari runs"):
+        plots.atari_summary([_run("gymic", "none", [(0, 1), (100, 2)], [5])])
+
+
+def test_figures_are_drawn(atari_runs, tmp_path):
+    fig = plots.plot_atari_summary(atari_runs, tmp_path / "fig3.png")
+    assert len(fig.axes) == 2 and fig.axes[1].get_yscale() == "log"
+    assert (tmp_path / "fig3.png").stat().st_size > 10_000
+    fig = plots.plot_grid(atari_runs, envs=["atari:Breakout", "atari:Pong"], path=tmp_path / "fig4.png", ncols=2)
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["Breakout", "Pong"]
+    assert sum(ax.get_yscale() == "log" for ax in fig.axes) == 2  # one cost panel per game
+    # each reward panel holds one line per criterion
+    assert [len(ax.get_lines()) for ax in fig.axes if ax.get_title()] == [2, 2]
+    with pytest.raises(LsrlError, match="Seaquest"):
+        plots.plot_grid(atari_runs, envs=["atari:Seaquest"])
+    record = UpdateDifferences(np.arange(10, 110, 10), np.linspace(0, 1, 10), np.linspace(1, 0.9, 10))
+    fig = plots.plot_update_differences(record, tmp_path / "fig2.png", smooth=3)
+    assert len(fig.axes[0].get_lines()) == 4  # raw and smoothed, for both series
