@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import torch
+from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -23,6 +24,7 @@ from lsrl_lab.experiment import build_agent  # noqa: E402
 from lsrl_lab.loop import FrameStack, run  # noqa: E402
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+threadpool_limits(1, user_api="blas")  # as train() does: numpy's BLAS on one thread, like torch
 
 
 def machine_line(repeats: int) -> str:

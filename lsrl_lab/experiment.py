@@ -127,6 +127,7 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
     """
     import torch
+    from threadpoolctl import threadpool_limits
     from tqdm.auto import tqdm
 
     if not isinstance(config, Config):
@@ -137,9 +138,12 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
                unit="step", disable=not config.progress, leave=False)
     try:
-        out = run_loop(agent, criterion or config.make_criterion(), env, eval_env, total_steps=config.total_steps,
-                       eval_every=config.eval_every, eval_episodes=config.eval_episodes,
-                       seed=config.seed, progress=bar)
+        # numpy's BLAS (hashes, eigenvalues) gets the same thread budget as torch: its worker threads
+        # only spin on these small products and steal the core of a parallel run
+        with threadpool_limits(limits=config.torch_threads, user_api="blas"):
+            out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
+                           total_steps=config.total_steps, eval_every=config.eval_every,
+                           eval_episodes=config.eval_episodes, seed=config.seed, progress=bar)
     finally:
         bar.close()
     log = out.switches

@@ -197,11 +197,11 @@ def runs():
     return get
 
 
-def expected_switches(candidate_steps):
+def expected_switches(candidate_steps, update_steps=UPDATE_STEPS, total=TOTAL):
     """Alg. 1 with Eq. 1: a 'yes' is a switch only if an update happened since the last switch."""
-    updates, out, pending = set(UPDATE_STEPS.tolist()), [], False
+    updates, out, pending = set(np.asarray(update_steps).tolist()), [], False
     candidates = set(int(k) for k in candidate_steps)
-    for k in range(1, TOTAL + 1):
+    for k in range(1, total + 1):
         pending |= k in updates
         if k in candidates and pending:
             out.append(k)

@@ -1,0 +1,212 @@
+"""Smoke runs on the two large domains (SPEC §3-4): deterministic Rainbow on Atari Pong and SAC on MuJoCo
+Hopper under every criterion, each switch log checked against the rule its criterion states; determinism;
+the Fig. 2 probe; presets, env names and the run record.
+
+Every expectation is derived from the run's own schedule (the env steps at which the agent learned)
+and the criterion's rule, the same way tests/test_loop.py checks GYMIC by hand.
+"""
+
+import sys
+
+import numpy as np
+import pytest
+
+import lsrl_lab
+from lsrl_lab.criteria.functional import is_power_of
+from lsrl_lab.errors import LsrlError
+
+from test_loop import _assert_same_run, expected_switches
+
+CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+
+DOMAINS = {
+    # env, the smoke preset's warm-up and budget, env steps at which the agent learns
+    "atari": dict(env="atari:Pong", learning_starts=200, total=800,
+                  update_steps=np.arange(204, 801, 4), updates_per_learn=1),
+    "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=2_000,
+                   update_steps=np.arange(550, 2001, 50), updates_per_learn=50),
+}
+OVERRIDES = {
+    ("atari", "policy"): {},
+    # SAC's KL threshold 1.5 nats is not reached within 2K steps; 0.05 shows both outcomes
+    ("mujoco", "policy"): {"sigma_p": 0.05},
+    ("mujoco", "feature"): {"sigma_f": 0.999},
+}
+
+
+def _config(domain, criterion, seed=0, **extra):
+    d = DOMAINS[domain]
+    return lsrl_lab.make_config(env=d["env"], criterion=criterion, preset="smoke", seed=seed, progress=False,
+                                **{**OVERRIDES.get((domain, criterion), {}), **extra})
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    cache = {}
+
+    def get(domain, criterion, **extra):
+        key = (domain, criterion, tuple(sorted(extra.items())))
+        if key not in cache:
+            cache[key] = lsrl_lab.train(_config(domain, criterion, **extra))
+        return cache[key]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(tmp_path_factory.mktemp("cwd"))  # anything MuJoCo writes lands here, not in the checkout
+        yield get
+
+
+def _expected(domain, candidates):
+    d = DOMAINS[domain]
+    return expected_switches(candidates, d["update_steps"], d["total"])
+
+
+def _episode_ends(r):
+    return set(r.episode_returns[:, 0].astype(int).tolist())
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+@pytest.mark.parametrize("criterion", CRITERIA)
+def test_smoke_run_obeys_its_criterion(runs, domain, criterion):
+    d = DOMAINS[domain]
+    r = runs(domain, criterion)
+    s, updates = r.switch_steps, d["update_steps"]
+    assert r.updates == len(updates) * d["updates_per_learn"]
+    assert np.all(np.diff(s) > 0) and len(r.switch_forced) == len(r.switch_statistic) == len(s)
+    assert len(s) == 0 or (s[0] > d["learning_starts"] and s[-1] <= d["total"])
+    assert r.eval_curve[0, 0] == 0 and r.eval_curve[-1, 0] == d["total"]
+    trace = dict(zip(r.trace[:, 0].astype(int).tolist(), r.trace[:, 1].tolist()))
+    if criterion == "none":       # one switch per learning step: Rainbow per update, SAC per 50 updates
+        np.testing.assert_array_equal(s, updates)
+    elif criterion == "fix":
+        n = r.config.criterion_params["n"]
+        assert s.tolist() == _expected(domain, range(n, d["total"] + 1, n)) and len(s) > 0
+    elif criterion == "policy":
+        sigma = r.config.criterion_params["sigma_p"]
+        assert set(trace) and all(k % 32 == 0 for k in trace)     # periodic checks every 32 env steps
+        assert all(v >= 0 for v in trace.values())
+        if domain == "atari":
+            assert all(v <= 1 for v in trace.values())            # a mismatch ratio
+        assert s.tolist() == [k for k in trace if trace[k] >= sigma]
+        assert not r.switch_forced.any()
+    elif criterion == "feature":
+        sigma = r.config.criterion_params["sigma_f"]
+        force = r.config.criterion_params["force_interval"]
+        checked, forced = s[~r.switch_forced], s[r.switch_forced]
+        assert set(trace) <= _episode_ends(r)                     # reset-checking
+        assert set(checked.tolist()) == {k for k in trace if trace[k] <= sigma}
+        for k in forced:                                          # `force` steps without a reset before it
+            assert not _episode_ends(r) & set(range(k - force + 1, k + 1))
+        assert len(s) > 0
+        if domain == "atari":
+            assert len(forced) > 0                                # Pong's games outlast force_interval
+    elif criterion == "visitation":
+        assert list(trace) == list(range(1, d["total"] + 1))
+        powers = [k for k, c in trace.items() if is_power_of(int(c))]
+        assert s.tolist() == _expected(domain, powers) and len(s) > 0
+    elif criterion == "info":
+        assert list(trace) == list(range(1, d["total"] + 1))
+        assert s.tolist() == _expected(domain, [k for k, g in trace.items() if g >= 2.0])
+        assert np.all(r.switch_statistic >= 2.0)
+
+
+def test_sac_visitation_hashes_state_and_action_jointly(runs):
+    from lsrl_lab.experiment import build_agent
+    cfg = _config("mujoco", "visitation")
+    env = lsrl_lab.envs.make_env(cfg.env)
+    crit = cfg.make_criterion()
+    crit.bind(build_agent(cfg, env), np.random.default_rng(0))
+    assert crit.hash.input_dim == 11 + 3               # Hopper: [x; a] with x in R^11, a in R^3
+    # with continuous actions most pairs are new: most steps are first visits
+    assert np.mean(runs("mujoco", "visitation").trace[:, 1] == 1) > 0.5
+
+
+def test_sac_info_det_statistic(runs):
+    r = runs("mujoco", "info", statistic="det")
+    trace = dict(zip(r.trace[:, 0].astype(int).tolist(), r.trace[:, 1].tolist()))
+    assert r.switch_steps.tolist() == _expected("mujoco", [k for k, g in trace.items() if g >= 2.0 - 1e-9])
+
+
+@pytest.mark.parametrize("domain, criterion", [("atari", "policy"), ("mujoco", "feature")])
+def test_same_seed_same_run_other_seed_differs(runs, domain, criterion):
+    first = runs(domain, criterion)
+    _assert_same_run(first, lsrl_lab.train(_config(domain, criterion)))
+    other = lsrl_lab.train(_config(domain, criterion, seed=1))
+    assert not np.array_equal(first.trace, other.trace)
+
+
+def test_fig2_probe_measures_every_update_under_none():
+    from lsrl_lab.diagnostics import update_differences
+    rec = update_differences(_config("atari", "none", total_steps=400), every=5, batch_size=32)
+    learn = DOMAINS["atari"]["update_steps"]
+    np.testing.assert_array_equal(rec.steps, learn[learn <= 400][4::5])     # every 5th update
+    assert np.all((rec.action_difference >= 0) & (rec.action_difference <= 1))
+    assert np.all((rec.feature_similarity > 0) & (rec.feature_similarity <= 1 + 1e-6))
+    # a single update moves the features far less than it can move the greedy actions
+    assert rec.feature_similarity.min() > 0.9
+    np.testing.assert_array_equal(rec.run.switch_steps, learn[learn <= 400])  # it is the None run
+    with pytest.raises(LsrlError, match="criterion 'none'"):
+        update_differences(_config("atari", "fix"))
+
+
+# ======================================================================== presets, names, records
+
+
+def test_presets_follow_the_paper_tables():
+    pong = lsrl_lab.make_config("atari:pong", "feature")
+    assert pong.env == "atari:Pong" and pong.algo == "rainbow"
+    assert (pong.total_steps, pong.eval_every, pong.eval_episodes) == (3_000_000, 100_000, 10)
+    a = pong.agent
+    assert (a.encoder, a.stream_hidden, a.target_update, a.learning_starts, a.replay_capacity) == (
+        "nature_cnn", 512, 8_000, 20_000, 1_000_000)
+    assert pong.criterion_params["sigma_f"] == 0.98
+    hopper = lsrl_lab.make_config("mujoco:hopper", "policy")
+    assert hopper.env == "mujoco:Hopper" and hopper.algo == "sac"
+    assert (hopper.total_steps, hopper.eval_every, hopper.eval_episodes) == (1_500_000, 10_000, 10)
+    s = hopper.agent
+    assert (s.alpha, s.lr, s.gamma, s.tau, s.minibatch_size, s.learning_starts, s.update_every,
+            s.gradient_steps, s.hidden, s.replay_capacity) == (0.2, 1e-3, 0.99, 0.005, 128, 10_000, 50, 50,
+                                                               256, 1_000_000)
+    assert hopper.criterion_params["sigma_p"] == 1.5
+    assert lsrl_lab.make_config("mujoco:hopper", "feature").criterion_params["sigma_f"] == 0.90
+    assert lsrl_lab.make_config("mujoco:Humanoid", "none").agent.alpha == 0.05
+    assert lsrl_lab.make_config("mujoco:Swimmer", "none", preset="smoke").agent.lr == 3e-4
+    # an override still wins over the per-task value
+    assert lsrl_lab.make_config("mujoco:Humanoid", "none", alpha=0.1).agent.alpha == 0.1
+
+
+@pytest.mark.parametrize("name, message", [
+    ("atari:Pongg", "Pong"), ("mujoco:Hoper", "Hopper"), ("hopper", "mujoco:Hopper"),
+    ("atari:surround", "surround"), ("mujoco:", "unknown env"),
+])
+def test_bad_env_names_are_one_clear_error(name, message):
+    with pytest.raises(LsrlError, match=message):
+        lsrl_lab.make_config(name, "none")
+
+
+def test_sac_parameters_are_rejected_for_rainbow():
+    with pytest.raises(LsrlError, match="unknown config field 'alpha'"):
+        lsrl_lab.make_config("atari:Pong", "none", alpha=0.1)
+
+
+def test_run_record_carries_the_mujoco_version(runs, tmp_path):
+    from importlib import metadata
+
+    from lsrl_lab.experiment import load_run, run_name, save_run
+    r = runs("mujoco", "none")
+    assert r.versions["mujoco"] == metadata.version("mujoco")
+    back = load_run(save_run(r, tmp_path / run_name(r.config)))
+    assert back.versions["mujoco"] == r.versions["mujoco"] and back.config == r.config
+    assert (tmp_path / "mujoco-Hopper-none-smoke-seed0").is_dir()
+
+
+def test_mujoco_writes_no_log_file_into_the_working_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    env = lsrl_lab.envs.make_env("mujoco:HalfCheetah")   # its model triggers a MuJoCo compiler warning
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_missing_mujoco_extra_names_the_install_command(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    with pytest.raises(LsrlError, match=r'pip install "lsrl_lab\[mujoco\]"'):
+        lsrl_lab.envs.make_env("mujoco:Hopper")
