@@ -1,9 +1,12 @@
-"""The `lsrl-lab` command line: `run` one env x criterion x seed, `compare` several (Fig. 1 + RSI table).
+"""The `lsrl-lab` command line: `run` one env x criterion x seed, `compare` several (Fig. 1 + RSI table),
+`benchmark` a whole domain (every game or task x criteria x seeds; resumable and shardable).
 
     lsrl-lab run --env gymic --criterion feature --preset smoke
     lsrl-lab compare --env gymic --preset quick --seeds 0 --jobs 2
     lsrl-lab compare --env atari:Pong --preset smoke
     lsrl-lab run --env mujoco:Hopper --criterion info --preset smoke --set statistic=det
+    lsrl-lab benchmark --domain mujoco --preset paper --seeds 0 1 2 --jobs 2
+    lsrl-lab benchmark --domain atari --preset paper --seeds 0 1 2 --shard 0/8   # machine 1 of 8
     lsrl-lab exercises build | check
 """
 
@@ -58,11 +61,35 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
 
+    b = sub.add_parser("benchmark", help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
+    b.add_argument("--domain", required=True, choices=["gymic", "atari", "mujoco"])
+    b.add_argument("--envs", default=None, help="comma-separated subset of the domain's games or tasks "
+                   "(default: all: the 56 games, the 6 tasks)")
+    b.add_argument("--criteria", default=",".join(criteria.available()), help="comma-separated (default: all six)")
+    b.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
+    b.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    b.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
+    b.add_argument("--shard", default="0/1", metavar="K/N", help="run only the K-th of N equal slices of "
+                   "the run list (for N machines sharing one results folder); default 0/1: all")
+    b.add_argument("--out", default=None, help="results folder (default: runs/benchmark-<domain>-<preset>)")
+    b.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[], help="override config fields by name")
+    b.add_argument("--dry-run", action="store_true", help="list the runs still to do and stop")
+
     e = sub.add_parser("exercises", help="generate exercises/ from solutions/, or check it is up to date")
     e.add_argument("action", choices=["build", "check"])
     e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
     e.add_argument("--exercises", default="exercises", help="exercises folder (default: exercises)")
     return p
+
+
+def _for_criterion(criterion: str, overrides: dict) -> dict:
+    """The overrides that apply to `criterion`: another criterion's parameter (say n of fix) is skipped
+    when several criteria share one --set, so `--set n=200 sigma_f=0.98` tunes fix and feature at once."""
+    from . import criteria
+    criteria.get(criterion)
+    own = set(criteria.parameters(criterion))
+    others = {p for c in criteria.available() for p in criteria.parameters(c)} - own
+    return {k: v for k, v in overrides.items() if k not in others}
 
 
 def cmd_run(args) -> int:
@@ -84,7 +111,8 @@ def cmd_compare(args) -> int:
     from .plots import plot_comparison
     names = [n.strip() for n in args.criteria.split(",") if n.strip()]
     overrides = _overrides(args.set)
-    configs = [make_config(args.env, n, preset=args.preset, seed=s, **overrides) for n in names for s in args.seeds]
+    configs = [make_config(args.env, n, preset=args.preset, seed=s, **_for_criterion(n, overrides))
+               for n in names for s in args.seeds]
     out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
     if args.jobs < 1:
         raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
@@ -99,6 +127,60 @@ def cmd_compare(args) -> int:
     else:
         print("(no RSI table: it needs the 'none' runs as its reference)")
     print(f"figure: {figure}\nrun folders: {out}")
+    return 0
+
+
+def _shard(text: str) -> tuple[int, int]:
+    try:
+        k, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise LsrlError(f"--shard takes K/N with integers, e.g. 0/4; got {text!r}") from None
+    if not (n >= 1 and 0 <= k < n):
+        raise LsrlError(f"--shard K/N needs 0 <= K < N, got {text!r}")
+    return k, n
+
+
+def cmd_benchmark(args) -> int:
+    from .config import make_config
+    from .envs import MUJOCO_TASKS, canonical_env
+    from .experiment import finished_run, compare, format_domain_table, load_runs, run_name, summarize_domain
+    if args.domain == "atari":
+        from .envs.atari import GAMES
+        names = [f"atari:{g}" for g in GAMES]
+    else:
+        names = ["gymic"] if args.domain == "gymic" else [f"mujoco:{t}" for t in MUJOCO_TASKS]
+    if args.envs:
+        prefix = "" if args.domain == "gymic" else f"{args.domain}:"
+        names = [canonical_env(prefix + e.strip()) for e in args.envs.split(",") if e.strip()]
+    k, n = _shard(args.shard)
+    if args.jobs < 1:
+        raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
+    crits = [c.strip() for c in args.criteria.split(",") if c.strip()]
+    overrides = _overrides(args.set)
+    configs = [make_config(e, c, preset=args.preset, seed=s, **_for_criterion(c, overrides))
+               for e in names for c in crits for s in args.seeds]
+    out = Path(args.out or f"runs/benchmark-{args.domain}-{args.preset}")
+    mine = configs[k::n]
+    todo = [c for c in mine if finished_run(c, out / run_name(c)) is None]
+    print(f"{len(configs)} runs in the benchmark ({len(names)} envs x {len(crits)} criteria x "
+          f"{len(args.seeds)} seeds); shard {k}/{n}: {len(mine)}, of which {len(todo)} still to run")
+    if args.dry_run:
+        print("\n".join(f"  {run_name(c)}" for c in todo))
+        return 0
+    compare(mine, out, jobs=args.jobs, resume=True)
+    wanted = {run_name(c): c for c in configs}
+    done = [r for r in load_runs(out) if wanted.get(run_name(r.config)) == r.config]
+    if len(done) < len(configs):
+        print(f"{len(done)} of {len(configs)} runs are finished in {out}; the table and figures come when all are")
+        return 0
+    table = format_domain_table(summarize_domain(done))
+    print(table)
+    (out / "rsi_table.txt").write_text(table + "\n")
+    from . import plots
+    if args.domain == "atari":
+        plots.plot_atari_summary(done, out / "fig3_atari_mean.png")
+    plots.plot_grid(done, path=out / f"grid_{args.domain}.png", ncols=8 if args.domain == "atari" else 3)
+    print(f"figures and table in {out}")
     return 0
 
 
@@ -119,7 +201,8 @@ def cmd_exercises(args) -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "compare": cmd_compare, "exercises": cmd_exercises}[args.command](args)
+        commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises}
+        return commands[args.command](args)
     except LsrlError as e:
         print(f"lsrl-lab: error: {e}", file=sys.stderr)
         return 2

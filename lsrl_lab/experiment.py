@@ -31,7 +31,7 @@ from .errors import LsrlError
 from .loop import run as run_loop
 
 __all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "compare", "summarize",
-           "format_table"]
+           "format_table", "summarize_domain", "format_domain_table", "run_name"]
 
 
 @dataclass
@@ -254,23 +254,41 @@ def _train_job(args):
     return train(config, run_dir)
 
 
-def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1) -> list[RunResult]:
-    """Train several configs (e.g. criteria x seeds), `jobs` at a time in separate processes."""
+def finished_run(config: Config, run_dir: Path | None) -> RunResult | None:
+    """The run already in run_dir if it was made from exactly this config (else None: train it)."""
+    if run_dir is None or not (run_dir / "summary.json").is_file():
+        return None
+    try:
+        done = load_run(run_dir)
+    except LsrlError:
+        return None  # unreadable: retrain; the new folder replaces it atomically
+    return done if done.config == dataclasses.replace(config, progress=done.config.progress) else None
+
+
+def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
+            resume: bool = False) -> list[RunResult]:
+    """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
+
+    Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
+    same config is loaded instead of retrained, so an interrupted benchmark picks up where it stopped.
+    """
     from tqdm.auto import tqdm
 
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
+    results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
+    todo = [i for i, r in enumerate(results) if r is None]
     if jobs <= 1:
-        return [train(c, d) for c, d in zip(configs, dirs)]
+        for i in todo:
+            results[i] = train(configs[i], dirs[i])
+        return results
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
     quiet = [dataclasses.replace(c, progress=False) for c in configs]
-    results = [None] * len(configs)
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_train_job, (c, d)): i for i, (c, d) in enumerate(zip(quiet, dirs))}
-        with tqdm(total=len(configs), desc="runs", unit="run") as bar:
+        futures = {pool.submit(_train_job, (quiet[i], dirs[i])): i for i in todo}
+        with tqdm(total=len(todo), desc="runs", unit="run") as bar:
             for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                r = results[futures[fut]]
+                r = results[futures[fut]] = fut.result()
                 bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
                 bar.update(1)
     return results
@@ -311,4 +329,51 @@ def format_table(rows: list[dict]) -> str:
     for r in rows:
         lines.append(f"{r['criterion']:<11} {r['seeds']:>5} {r['reward']:>11.2f} ± {r['reward_std']:<4.2f} "
                      f"{r['cost']:>15.1f} {r['rsi']:>6.2f} {r['rsi_env_steps']:>10.2f}")
+    return "\n".join(lines)
+
+
+def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
+    """Table 1 for a domain: per env, seed-averaged R and C; RSI per env; its average over the envs.
+
+    One row per criterion with `rsi` (C-hat = the None run's measured cost) and `rsi_env_steps`
+    (C-hat = K minus the warm-up), each the mean over envs, `per_env` RSI values, the envs counted
+    and the mean switching cost relative to None's. Every env needs the same criteria.
+    """
+    by_env: dict[str, list[RunResult]] = {}
+    for r in results:
+        by_env.setdefault(r.config.env, []).append(r)
+    if not by_env:
+        raise LsrlError("no runs to summarize")
+    table, steps = {}, {}
+    for env, runs in by_env.items():
+        crits: dict[str, list[RunResult]] = {}
+        for r in runs:
+            crits.setdefault(r.config.criterion, []).append(r)
+        if reference not in crits:
+            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
+        table[env] = {c: (float(np.mean([r.final_reward for r in rs])), float(np.mean([r.switching_cost for r in rs])))
+                      for c, rs in crits.items()}
+        steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
+    try:
+        measured = metrics.rsi_table(table, reference=reference, sigma=sigma)
+        per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, ref_cost=steps)
+    except ValueError as e:
+        raise LsrlError(f"cannot average RSI over the domain: {e}") from None
+    order = {name: i for i, name in enumerate(criteria.available())}
+    rows = []
+    for crit in sorted(measured, key=lambda c: order.get(c, len(order))):
+        rel = [table[e][crit][1] / max(table[e][reference][1], 1.0) for e in table]
+        rows.append({"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
+                     "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
+                     "per_env": measured[crit]["per_task"]})
+    return rows
+
+
+def format_domain_table(rows: list[dict]) -> str:
+    """The domain RSI table (Table 1's row for one domain) as aligned text."""
+    head = f"{'criterion':<11} {'envs':>5} {'cost / None':>12} {'avg RSI':>8} {'avg RSI (C=K)':>14}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['criterion']:<11} {r['envs']:>5} {r['cost_vs_reference']:>12.4f} {r['rsi']:>8.2f} "
+                     f"{r['rsi_env_steps']:>14.2f}")
     return "\n".join(lines)

@@ -60,3 +60,29 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert (out / "comparison.png").stat().st_size > 10_000
     assert (out / "rsi_table.txt").read_text().strip() in printed
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["gymic-fix-smoke-seed0", "gymic-none-smoke-seed0"]
+
+
+def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "bench"
+    argv = ["benchmark", "--domain", "mujoco", "--envs", "Hopper,Swimmer", "--criteria", "none,fix",
+            "--seeds", "0", "--preset", "smoke", "--jobs", "1", "--out", str(out),
+            "--set", "total_steps=700", "learning_starts=200", "n=200", "eval_every=700", "eval_episodes=1",
+            "progress=false"]
+    # shard 1/2 takes runs 1 and 3 of [Hopper none, Hopper fix, Swimmer none, Swimmer fix]
+    assert main(argv + ["--shard", "1/2"]) == 0
+    printed = capsys.readouterr().out
+    assert "4 runs in the benchmark" in printed and "2 of 4 runs are finished" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["mujoco-Hopper-fix-smoke-seed0", "mujoco-Swimmer-fix-smoke-seed0"]
+    stamp = (out / "mujoco-Hopper-fix-smoke-seed0" / "summary.json").stat().st_mtime_ns
+    assert main(argv) == 0                                   # the rest; finished runs are not retrained
+    printed = capsys.readouterr().out
+    assert "of which 2 still to run" in printed
+    assert (out / "mujoco-Hopper-fix-smoke-seed0" / "summary.json").stat().st_mtime_ns == stamp
+    table = (out / "rsi_table.txt").read_text()
+    assert table.strip() in printed and [line.split()[0] for line in table.splitlines()[2:]] == ["none", "fix"]
+    # None is its own reference: cost ratio 1 and RSI 0, averaged over the 2 tasks; with C-hat = K minus
+    # warm-up = 500 env steps, SAC's None (one switch per 50 env steps: 10) scores ln(500 / 10) = 3.91
+    assert table.splitlines()[2].split()[1:] == ["2", "1.0000", "0.00", "3.91"]
+    assert (out / "grid_mujoco.png").stat().st_size > 10_000
+    assert main(argv + ["--dry-run"]) == 0 and "of which 0 still to run" in capsys.readouterr().out
