@@ -363,17 +363,24 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
     rows = []
     for crit in sorted(measured, key=lambda c: order.get(c, len(order))):
         rel = [table[e][crit][1] / max(table[e][reference][1], 1.0) for e in table]
-        rows.append({"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
-                     "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
-                     "per_env": measured[crit]["per_task"]})
+        row = {"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
+               "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
+               "per_env": measured[crit]["per_task"]}
+        if all(e.startswith("atari:") for e in table):  # Atari: R as human-normalised scores too
+            hns = metrics.hns_summary({e.partition(":")[2]: table[e][crit][0] for e in table})
+            row.update(hns_mean=hns["mean"], hns_median=hns["median"])
+        rows.append(row)
     return rows
 
 
 def format_domain_table(rows: list[dict]) -> str:
     """The domain RSI table (Table 1's row for one domain) as aligned text."""
+    hns = all("hns_mean" in r for r in rows)
     head = f"{'criterion':<11} {'envs':>5} {'cost / None':>12} {'avg RSI':>8} {'avg RSI (C=K)':>14}"
+    head += f" {'mean HNS':>9} {'median HNS':>11}" if hns else ""
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['criterion']:<11} {r['envs']:>5} {r['cost_vs_reference']:>12.4f} {r['rsi']:>8.2f} "
-                     f"{r['rsi_env_steps']:>14.2f}")
+        line = (f"{r['criterion']:<11} {r['envs']:>5} {r['cost_vs_reference']:>12.4f} {r['rsi']:>8.2f} "
+                f"{r['rsi_env_steps']:>14.2f}")
+        lines.append(line + (f" {r['hns_mean']:>9.3f} {r['hns_median']:>11.3f}" if hns else ""))
     return "\n".join(lines)

@@ -399,3 +399,17 @@ def human_normalized_score(game: str, score):
     random_score, human_score = index[key]
     hns = (np.asarray(score, dtype=float) - random_score) / (human_score - random_score)
     return float(hns) if hns.ndim == 0 else hns
+
+
+def hns_summary(scores: Mapping[str, float]) -> dict:
+    """Human-normalised score per game and its mean and median across games (how Atari results are reported).
+
+    ``scores`` maps a game (any spelling ``human_normalized_score`` accepts) to its raw score, e.g.
+    the final reward R of a criterion on that game. Returns ``{"per_game": {game: hns}, "mean": ...,
+    "median": ...}``. Raises ``ValueError`` on an empty mapping or an unknown game.
+    """
+    if not scores:
+        raise ValueError("hns_summary needs at least one game")
+    per_game = {game: human_normalized_score(game, _finite(f"score of {game}", s)) for game, s in scores.items()}
+    values = np.fromiter(per_game.values(), dtype=float)
+    return {"per_game": per_game, "mean": float(values.mean()), "median": float(np.median(values))}

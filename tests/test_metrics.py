@@ -291,6 +291,21 @@ def test_hns_hand_values():
     assert isinstance(human_normalized_score("alien", 1000), float)
 
 
+def test_hns_summary_mean_and_median():
+    # HNS: pong 1.0 (human), montezuma 0.0 (random), ms_pacman 0.5 -> mean .5, median .5;
+    # with skiing at human (1.0) added: mean 2.5 / 4 = .625, median (.5 + 1) / 2 = .75
+    scores = {"Pong": 15.46, "MontezumaRevenge": 25.0, "ms_pacman": 7786.425}
+    out = metrics.hns_summary(scores)
+    assert out["per_game"] == pytest.approx({"Pong": 1.0, "MontezumaRevenge": 0.0, "ms_pacman": 0.5})
+    assert (out["mean"], out["median"]) == pytest.approx((0.5, 0.5))
+    out = metrics.hns_summary({**scores, "skiing": -3686.58})
+    assert (out["mean"], out["median"]) == pytest.approx((0.625, 0.75))
+    with pytest.raises(ValueError, match="at least one"):
+        metrics.hns_summary({})
+    with pytest.raises(ValueError, match="finite"):
+        metrics.hns_summary({"Pong": float("nan")})
+
+
 def test_hns_unknown_game():
     with pytest.raises(ValueError, match="atari_games"):
         human_normalized_score("not_a_game", 1.0)

@@ -14,7 +14,7 @@ from lsrl_lab.experiment import RunResult
 
 
 def _run(env, criterion, curve, switches, total=100, seed=0):
-    cfg = make_config(env=env, criterion=criterion, preset="smoke", seed=seed, total_steps=total)
+    cfg = make_config(env=env, criterion=criterion, preset="smoke", seed=seed, total_steps=total, learning_starts=0)
     return RunResult(config=cfg, switch_steps=np.asarray(switches, dtype=np.int64),
                      switch_forced=np.zeros(len(switches), dtype=bool),
                      switch_statistic=np.full(len(switches), np.nan),
@@ -69,3 +69,15 @@ def test_figures_are_drawn(atari_runs, tmp_path):
     record = UpdateDifferences(np.arange(10, 110, 10), np.linspace(0, 1, 10), np.linspace(1, 0.9, 10))
     fig = plots.plot_update_differences(record, tmp_path / "fig2.png", smooth=3)
     assert len(fig.axes[0].get_lines()) == 4  # raw and smoothed, for both series
+
+
+def test_domain_table_reports_hns_for_atari(atari_runs):
+    from lsrl_lab.experiment import format_domain_table, summarize_domain
+    rows = {r["criterion"]: r for r in summarize_domain(atari_runs)}
+    # R = last 10% of the curve (the final evaluation): None at human on both games -> HNS 1;
+    # Feature: Pong .5, Breakout 0 -> mean .25, median .25
+    assert (rows["none"]["hns_mean"], rows["none"]["hns_median"]) == pytest.approx((1.0, 1.0))
+    assert (rows["feature"]["hns_mean"], rows["feature"]["hns_median"]) == pytest.approx((0.25, 0.25))
+    # cost relative to None per game: Pong 1/10, Breakout 0/4 -> .05
+    assert rows["feature"]["cost_vs_reference"] == pytest.approx(0.05)
+    assert "mean HNS" in format_domain_table(list(rows.values()))
