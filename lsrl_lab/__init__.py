@@ -5,6 +5,9 @@ Public entry points:
     cfg = lsrl_lab.make_config(env="gymic", criterion="feature", preset="smoke", seed=0)
     result = lsrl_lab.train(cfg)      # RunResult: switch_steps, switching_cost, eval_curve, ...
 
+Envs: "gymic", "atari:<Game>" (the 56 games, e.g. "atari:Pong"; needs the atari extra) and
+"mujoco:<Task>" (Swimmer, HalfCheetah, Ant, Walker2d, Hopper, Humanoid; needs the mujoco extra).
+
 Importing the package registers the GYMIC simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
 """
 
