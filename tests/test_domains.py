@@ -210,3 +210,13 @@ def test_missing_mujoco_extra_names_the_install_command(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(LsrlError, match=r'pip install "lsrl_lab\[mujoco\]"'):
         lsrl_lab.envs.make_env("mujoco:Hopper")
+
+
+def test_mujoco_warnings_reach_python():
+    from lsrl_lab.envs import _mujoco_warning
+    with pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QACC"):
+        _mujoco_warning("Nan, Inf or huge value in QACC at DOF 0. The simulation is unstable.")
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _mujoco_warning("compiler attribute 'settotalmass' is deprecated")  # harmless: debug log only

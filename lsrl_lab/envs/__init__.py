@@ -88,13 +88,21 @@ def _atari(game, evaluation):
     return make_atari(game, evaluation=evaluation)
 
 
-def _route_mujoco_warnings() -> None:
-    """Send MuJoCo's warnings to Python's `warnings` instead of a MUJOCO_LOG.TXT in the working folder."""
+def _mujoco_warning(msg: str) -> None:
+    import logging
     import warnings
+    if "deprecated" in msg:  # e.g. HalfCheetah's XML uses 'settotalmass': harmless, and said at every make
+        logging.getLogger("lsrl_lab.mujoco").debug("MuJoCo: %s", msg)
+    else:
+        warnings.warn(f"MuJoCo: {msg}", RuntimeWarning, stacklevel=2)
 
+
+def _route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to Python (`warnings`; deprecation notes to the debug log) instead of a
+    MUJOCO_LOG.TXT in the working folder."""
     import mujoco
     if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(lambda msg: warnings.warn(f"MuJoCo: {msg}", RuntimeWarning, stacklevel=2))
+        mujoco.set_mju_user_warning(_mujoco_warning)
 
 
 def _mujoco(task, evaluation):
