@@ -99,23 +99,27 @@ def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s
                              learning_starts: int, criteria=CRITERIA) -> None:
     """Print the loop's SPS under none against its compute bound, then each criterion relative to none.
 
-    `make(criterion)` builds the benchmark's config for a criterion. Acting during the warm-up costs
-    the same as after it for Rainbow; for SAC the warm-up acts uniformly at random (cheaper), which
-    makes this bound slightly pessimistic.
+    `make(criterion)` builds the benchmark's config for a criterion. The runs are interleaved (one
+    round of every criterion, `repeats` rounds) so that a change in the machine's load shifts all
+    criteria alike. Acting during the warm-up costs the same as after it for Rainbow; for SAC the
+    warm-up acts uniformly at random (cheaper), which makes this bound slightly pessimistic.
     """
-    runs = [loop_sps(make("none")) for _ in range(repeats)]
-    sps = statistics.median(r[0] for r in runs)
-    updates = runs[0][1]
-    bound_s = steps * (env_s + act_s) + updates * upd_s
-    bound = steps / bound_s
-    print(f"loop under none: {sps:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting per step, "
+    names = ["none", *[c for c in criteria if c != "none"]]
+    sps = {name: [] for name in names}
+    updates = 0
+    for _ in range(repeats):
+        for name in names:
+            value, n_updates = loop_sps(make(name))
+            sps[name].append(value)
+            updates = n_updates if name == "none" else updates
+    base = statistics.median(sps["none"])
+    bound = steps / (steps * (env_s + act_s) + updates * upd_s)
+    print(f"loop under none: {base:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting per step, "
           f"{updates} updates in {steps} env steps of which {learning_starts} warm-up) "
-          f"-> {sps / bound:.1%} of bound")
-    for name in criteria:
-        if name == "none":
-            continue
-        c_sps = median_of(repeats, lambda: loop_sps(make(name))[0])
-        print(f"  {name:<10} {c_sps:,.1f} SPS = {c_sps / sps:.1%} of none (target >= 95%)")
+          f"-> {base / bound:.1%} of bound")
+    for name in names[1:]:
+        c_sps = statistics.median(sps[name])
+        print(f"  {name:<10} {c_sps:,.1f} SPS = {c_sps / base:.1%} of none (target >= 95%)")
 
 
 def seconds_per_env_step(env_s: float, act_s: float, upd_s: float, updates_per_step: float) -> float:
