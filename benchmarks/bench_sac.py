@@ -48,7 +48,7 @@ def main():
     per_step = seconds_per_env_step(env_s, act_s, upd_s, 1.0)  # 50 updates every 50 env steps
     print(f"projected paper run (1.5M env steps, compute bound under none): {hours(1_500_000, per_step)}; "
           f"6 tasks x 6 criteria x 3 seeds = 108 runs: {hours(108 * 1_500_000, per_step)} of one core "
-          f"(HalfCheetah's env; Ant and Humanoid step 3-4x slower)")
+          f"(HalfCheetah; the updates dominate, so the other tasks cost about the same)")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-from importlib import metadata
+import hashlib
 import io
 import json
 import os
@@ -20,12 +20,13 @@ import subprocess
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from . import criteria, metrics
-from .config import Config
+from .config import Config, make_config
 from .envs import make_env
 from .errors import LsrlError
 from .loop import run as run_loop
@@ -105,8 +106,18 @@ def versions() -> dict:
 
 
 def run_name(config: Config) -> str:
-    """The folder name of a run: env, criterion, preset and seed, e.g. "atari-Pong-feature-paper-seed0"."""
-    return f"{config.env.replace(':', '-')}-{config.criterion}-{config.preset}-seed{config.seed}"
+    """The folder name of a run: env, criterion, preset and seed, e.g. "atari-Pong-feature-paper-seed0".
+
+    A config that differs from its preset (an override such as sigma_f=0.9) gets a short digest of its
+    settings appended ("...-seed0-3f2a9c1e"), so runs that differ never share a folder.
+    """
+    name = f"{config.env.replace(':', '-')}-{config.criterion}-{config.preset}-seed{config.seed}"
+    mine = dict(config.to_dict(), progress=None)
+    preset = dict(make_config(config.env, config.criterion, preset=config.preset, seed=config.seed).to_dict(),
+                  progress=None)
+    if mine == preset:
+        return name
+    return f"{name}-{hashlib.sha1(json.dumps(mine, sort_keys=True).encode()).hexdigest()[:8]}"
 
 
 def build_agent(config: Config, env):

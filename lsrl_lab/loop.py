@@ -128,9 +128,9 @@ def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_ev
         if k % eval_every == 0 or k == total_steps:
             curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed + k)))
         if progress is not None and (k % 500 == 0 or k == total_steps):
-            progress.update(k - progress.n)
             elapsed = time.perf_counter() - start
             progress.set_postfix(SPS=f"{k / elapsed:.0f}", switches=log.cost, refresh=False)
+            progress.update(k - progress.n)  # redraws with the postfix just set
     return LoopResult(log, np.array(curve, dtype=np.float64).reshape(-1, 2),
                       np.array(returns, dtype=np.float64).reshape(-1, 2), agent.updates,
                       time.perf_counter() - start)

@@ -136,13 +136,9 @@ def replay_threshold(trace, threshold: float, rule: str, update_steps=None) -> R
 
 def update_schedule(config) -> np.ndarray | None:
     """Env steps at which the run's agent updated the online net (Rainbow: every replay_period env
-    steps after learning_starts); None if the agent's config does not say."""
-    agent = getattr(config, "agent", None)
-    start, period = getattr(agent, "learning_starts", None), getattr(agent, "replay_period", None)
-    if start is None or period is None:
-        return None
-    first = (start // period + 1) * period
-    return np.arange(first, config.total_steps + 1, period, dtype=np.int64)
+    steps after learning_starts; SAC: every update_every); None if the agent's config does not say."""
+    schedule = getattr(getattr(config, "agent", None), "learning_steps", None)
+    return None if schedule is None else schedule(config.total_steps)
 
 
 def first_divergence(replayed: Sequence[int], recorded: Sequence[int]) -> int | None:

@@ -37,7 +37,8 @@ def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatc
 def test_run_writes_a_complete_run_folder(tmp_path, capsys):
     assert main(["run", "--criterion", "fix", "--preset", "smoke", "--out", str(tmp_path),
                  "--set", "total_steps=600", "learning_starts=200", "progress=false"]) == 0
-    folder = tmp_path / "gymic-fix-smoke-seed0"
+    folder, = tmp_path.iterdir()
+    assert folder.name.startswith("gymic-fix-smoke-seed0-")   # overrides: the settings' digest follows
     names = {p.name for p in folder.iterdir()}
     assert names == {"config.json", "eval_curve.csv", "episode_returns.csv", "switches.csv", "trace.npz",
                      "summary.json"}
@@ -59,7 +60,8 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert rows == ["none", "fix"]
     assert (out / "comparison.png").stat().st_size > 10_000
     assert (out / "rsi_table.txt").read_text().strip() in printed
-    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["gymic-fix-smoke-seed0", "gymic-none-smoke-seed0"]
+    names = sorted(p.name for p in out.iterdir() if p.is_dir())
+    assert len(names) == 2 and names[0].startswith("gymic-fix-smoke-seed0-") and names[1].startswith("gymic-none-smoke-seed0-")
 
 
 def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkeypatch):
@@ -73,12 +75,13 @@ def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkey
     assert main(argv + ["--shard", "1/2"]) == 0
     printed = capsys.readouterr().out
     assert "4 runs in the benchmark" in printed and "2 of 4 runs are finished" in printed
-    assert sorted(p.name for p in out.iterdir()) == ["mujoco-Hopper-fix-smoke-seed0", "mujoco-Swimmer-fix-smoke-seed0"]
-    stamp = (out / "mujoco-Hopper-fix-smoke-seed0" / "summary.json").stat().st_mtime_ns
+    names = sorted(p.name for p in out.iterdir())
+    assert [n.rsplit("-", 1)[0] for n in names] == ["mujoco-Hopper-fix-smoke-seed0", "mujoco-Swimmer-fix-smoke-seed0"]
+    stamp = (out / names[0] / "summary.json").stat().st_mtime_ns
     assert main(argv) == 0                                   # the rest; finished runs are not retrained
     printed = capsys.readouterr().out
     assert "of which 2 still to run" in printed
-    assert (out / "mujoco-Hopper-fix-smoke-seed0" / "summary.json").stat().st_mtime_ns == stamp
+    assert (out / names[0] / "summary.json").stat().st_mtime_ns == stamp
     table = (out / "rsi_table.txt").read_text()
     assert table.strip() in printed and [line.split()[0] for line in table.splitlines()[2:]] == ["none", "fix"]
     # None is its own reference: cost ratio 1 and RSI 0, averaged over the 2 tasks; with C-hat = K minus

@@ -130,3 +130,15 @@ def test_config_validates_criterion_params_directly():
         dataclasses.replace(base, criterion_params={"n": 0})
     with pytest.raises(LsrlError):
         dataclasses.replace(base, criterion_params={"sigma_f": 0.5})
+
+
+def test_run_names_keep_differing_runs_apart():
+    from lsrl_lab.experiment import run_name
+    base = make_config(env="atari:pong", criterion="feature", preset="smoke", seed=2)
+    assert run_name(base) == "atari-Pong-feature-smoke-seed2"
+    assert run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, progress=False)) \
+        == "atari-Pong-feature-smoke-seed2"                      # the progress bar is not a setting
+    a = run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, sigma_f=0.9))
+    b = run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, sigma_f=0.8))
+    assert a.startswith("atari-Pong-feature-smoke-seed2-") and b.startswith("atari-Pong-feature-smoke-seed2-")
+    assert a != b and len(a) == len("atari-Pong-feature-smoke-seed2-") + 8

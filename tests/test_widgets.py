@@ -68,6 +68,9 @@ def test_update_schedule_of_a_smoke_config():
     cfg = lsrl_lab.make_config(env="gymic", criterion="info", preset="smoke")
     steps = widgets.update_schedule(cfg)                 # learning_starts 400, one update per 4 env steps
     assert steps[0] == 404 and steps[-1] == 2000 and len(steps) == 400 and set(np.diff(steps)) == {4}
+    sac = lsrl_lab.make_config(env="mujoco:Hopper", criterion="info", preset="smoke")
+    # learning_starts 500, a burst of 50 updates every 50 env steps
+    np.testing.assert_array_equal(widgets.update_schedule(sac), np.arange(550, 2001, 50))
 
 
 def test_steps_are_integer_env_steps():

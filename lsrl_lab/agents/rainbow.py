@@ -89,6 +89,11 @@ class RainbowConfig:
         if self.lr <= 0 or self.bonus < 0:
             raise LsrlError("lr must be positive and bonus non-negative")
 
+    def learning_steps(self, total_steps: int) -> np.ndarray:
+        """Env steps at which the agent updates: every replay_period steps after learning_starts."""
+        first = (self.learning_starts // self.replay_period + 1) * self.replay_period
+        return np.arange(first, total_steps + 1, self.replay_period, dtype=np.int64)
+
 
 def project_distribution(next_probs: torch.Tensor, returns: torch.Tensor, discounts: torch.Tensor,
                          support: torch.Tensor) -> torch.Tensor:

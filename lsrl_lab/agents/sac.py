@@ -98,6 +98,12 @@ class SACConfig:
         if not self.log_std_min < self.log_std_max:
             raise LsrlError(f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
 
+    def learning_steps(self, total_steps: int) -> np.ndarray:
+        """Env steps at which the agent learns (a burst of gradient_steps updates each): every
+        update_every steps after learning_starts."""
+        first = (self.learning_starts // self.update_every + 1) * self.update_every
+        return np.arange(first, total_steps + 1, self.update_every, dtype=np.int64)
+
 
 # --- the maths as pure functions --------------------------------------------------------------------
 def tanh_gaussian_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
