@@ -60,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--seeds", type=int, nargs="+", default=[0])
     c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
+    c.add_argument("--resume", action="store_true",
+                   help="load runs already finished in the results folder with the same config instead of retraining")
 
     b = sub.add_parser("benchmark", help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
     b.add_argument("--domain", required=True, choices=["gymic", "atari", "mujoco"])
@@ -116,7 +118,7 @@ def cmd_compare(args) -> int:
     out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
     if args.jobs < 1:
         raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
-    results = compare(configs, out, jobs=args.jobs)
+    results = compare(configs, out, jobs=args.jobs, resume=args.resume)
     table = format_table(summarize(results)) if "none" in names else None
     figure = out / "comparison.png"
     plot_comparison(results, figure, title=f"{configs[0].env}: {len(args.seeds)} seed(s), "

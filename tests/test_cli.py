@@ -62,6 +62,11 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert (out / "rsi_table.txt").read_text().strip() in printed
     names = sorted(p.name for p in out.iterdir() if p.is_dir())
     assert len(names) == 2 and names[0].startswith("gymic-fix-smoke-seed0-") and names[1].startswith("gymic-none-smoke-seed0-")
+    stamp = (out / names[0] / "summary.json").stat().st_mtime_ns
+    argv = ["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),
+            "--set", "total_steps=800", "learning_starts=200", "progress=false", "--resume"]
+    assert main(argv) == 0 and capsys.readouterr().out.splitlines()[2] == printed.splitlines()[2]
+    assert (out / names[0] / "summary.json").stat().st_mtime_ns == stamp     # loaded, not retrained
 
 
 def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkeypatch):

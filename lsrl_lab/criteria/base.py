@@ -88,6 +88,8 @@ class BatchCriterion(Criterion):
     "Hyper-parameter Selection"). With check="reset" the statistic is computed only when an episode
     ends, and a deployment is forced after `force_interval` env steps without a check (the paper's
     reset-checking, Sec. 4.3); with check="periodic" it is computed every `check_every` env steps.
+    The feature criterion defaults to "reset" (the paper's recommendation), the policy criterion
+    overrides the default to "periodic" (every 32 env steps, SPEC §2).
     """
 
     batch_size: int = 512
