@@ -6,6 +6,7 @@
 
 The agent follows from the domain's action space: deterministic Rainbow for GYMIC and Atari, SAC for
 MuJoCo.
+
 An override reaches a run field, an agent field or a criterion parameter by its name (SPEC symbols:
 n, sigma_p, sigma_f, batch_size, recent, check, check_every, force_interval, hash_dim, eta, lam,
 bucket, statistic; the budget is total_steps, the warm-up learning_starts); an unknown name is an error.
