@@ -28,12 +28,12 @@
 # **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 60–90 s (preset `smoke`: 800 agent steps
 # per run, one seed; measured 56–74 s under nbmake on a shared 2-core machine). Without it the
 # notebook runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
-# (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 27–36 hours** on a 2-core CPU
-# (None and its Fig. 2 probes first, ≈ 13.7 h; then FIX and Feature side by side, ≈ 13.2 h). That is
+# (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 28–31 hours** on a 2-core CPU
+# (None and its Fig. 2 probes first, ≈ 14.3 h; then FIX and Feature side by side, ≈ 13.8 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
-# [`benchmarks/bench_atari.py`](../benchmarks/bench_atari.py) — env 0.37 ms + acting 1.22 ms per
-# agent step, 56.8 ms per update — plus up to a third more, since the bench's training loop ran at
-# 74% of that bound on a busy machine. Section 3.1 times the same pieces on *your* machine and
+# [`benchmarks/bench_atari.py`](../benchmarks/bench_atari.py) on a quiet machine — env 0.37 ms +
+# acting 1.23 ms per agent step, 59.2 ms per update — plus about 6%, since the bench's training loop
+# ran at 94.5% of that bound (74.5 agent steps/s under None). Section 3.1 times the same pieces on *your* machine and
 # prints the estimate before anything long starts. Completed full runs are kept in
 # `runs/lessons-atari-paper/` (git-ignored) and reused by a rerun.
 #
@@ -766,13 +766,14 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
       f"= {core_h / 24:,.0f} core-days")
 
 # %% [markdown]
-# The same arithmetic from the figures `benchmarks/bench_atari.py` measured on this 2-core CPU
-# (env 0.37 ms and acting 1.22 ms per agent step, 56.8 ms per update, 328 ms per policy check on 512
-# states): **≈ 13.2 h of one core per run** under None, FIX, Feature, Visitation and Info (evaluations
-# at the untrained agent's game length included), **≈ 21.7 h under Policy** (93 125 checks of 328 ms
-# on top), so ≈ 88 core-hours per game and seed and **≈ 14 700 core-hours (≈ 1.7 core-years) for
-# the 1008 runs** — as a compute bound. The bench's own training loop ran at 74% of that bound on a
-# busy machine, so budget up to ≈ 20 000 core-hours. The estimate uses Pong's emulation cost for
+# The same arithmetic from the figures `benchmarks/bench_atari.py` measured on this 2-core CPU, quiet
+# (env 0.37 ms and acting 1.23 ms per agent step, 59.2 ms per update, 324 ms per policy check on 512
+# states): **≈ 13.8 h of one core per run** under None, FIX, Feature, Visitation and Info (evaluations
+# at the untrained agent's game length included), **≈ 22 h under Policy** (93 125 checks of 324 ms
+# on top; the bench measured Policy's loop at 62% of None's speed, the other criteria at 95–101%),
+# so ≈ 91 core-hours per game and seed and **≈ 15 300 core-hours (≈ 1.7 core-years) for the 1008
+# runs** — as a compute bound. The bench's own training loop ran at 94.5% of that bound, so budget
+# ≈ 16 000 core-hours. The estimate uses Pong's emulation cost for
 # every game (the env is about 2% of a step's cost here, so the game matters little) and one core
 # per run (`torch_threads=1`, the default). The evaluations are the uncertain part: they are counted
 # at the untrained Pong agent's game length, but an evaluation game can last up to the 27K-step cap —
