@@ -26,8 +26,8 @@
 # seed: six runs of ≈ 9 s and a shorter seventh; measured under nbmake: 68–74 s with at most one
 # other busy process on the machine, 96–107 s while two other jobs ran). Without it the notebook runs
 # the paper's protocol — six tasks × six criteria × three seeds = 108 runs of 1.5M env steps — and
-# that takes **days**: one run costs 2.3–3.6 hours of one core on this machine (measured, depending
-# on load; section 5), so 108 runs two at a time take 5–8 days. Section 3.1 prints the figure for
+# that takes **days**: one run costs 2.3–3.6 hours of one core on this machine (measured: 2.5 h on a
+# quiet machine, more under load; section 5), so 108 runs two at a time take 5–8 days. Section 3.1 prints the figure for
 # your machine before anything long starts. Finished runs are kept in `runs/lessons-mujoco-paper/`
 # (git-ignored) and reused on a rerun, so the work can be spread over many sessions, or done with
 # the command line of section 5 and only drawn here.
@@ -732,16 +732,17 @@ if LSRL_SMOKE:
 # run), which other jobs shared during every measurement:
 #
 # * [`benchmarks/bench_sac.py`](../benchmarks/bench_sac.py) (HalfCheetah, paper preset, warm-up cut
-#   to 1 000 env steps; medians of 3), run twice: HalfCheetah's env alone 44–54 µs per step; the
-#   deployed actor acting alone 56–59 µs; **one SAC update** (two critics, the actor, the Polyak step,
-#   batch 128, sampling included) **6.7–8.6 ms**; the loop under None 214 and 143 env steps/s over
-#   4 000 env steps. Its projection: **2.8–3.6 h per paper run**, 304–393 core-hours for the 108.
-#   Every criterion's loop ran within the noise of None's (91–102% of None's env steps/s in the
-#   quieter run — FIX, which computes nothing, came out slowest, which shows the size of the noise).
+#   to 1 000 env steps; medians of 3, the criteria's runs interleaved), on a quiet machine: HalfCheetah's
+#   env alone 53 µs per step; the deployed actor acting alone 48 µs; **one SAC update** (two critics,
+#   the actor, the Polyak step, batch 128, sampling included) **5.9 ms**; the loop under None
+#   **217 env steps/s, 98.3% of its compute bound** over 4 000 env steps. Its projection: **2.5 h per
+#   paper run**, 270 core-hours for the 108. Every criterion's loop ran at 99–107% of None's env
+#   steps/s: within the noise (FIX, which computes nothing, came out at 102%). Earlier runs while
+#   other jobs shared the machine gave 6.7–8.6 ms per update and 2.8–3.6 h per run.
 # * The slice of section 3.1 gave 5.4–6.3 ms per env step on Hopper and 6.4–7.7 ms on Swimmer,
 #   depending on the load, i.e. **2.3–3.2 h per paper run**, almost all of it the 29 800 bursts of 50
 #   updates (≈ 1.49M gradient steps).
-# * So the whole benchmark is **about 250–390 core-hours: 5–8 days with two runs at a time** on 2
+# * So the whole benchmark is **about 250–390 core-hours (270 measured quiet): 5–8 days with two runs at a time** on 2
 #   cores. The env's share is small even on Ant and Humanoid (≈ 0.2 ms per step against ≈ 6 ms of
 #   updates, section 1's table). Your own figures are the ones section 3.1 printed.
 #
