@@ -41,31 +41,26 @@ def _pyplot(path):
     return plt
 
 
-def _finish(fig, path):
-    fig.tight_layout()
+def _finish(fig, path, rect=None):
+    fig.tight_layout(rect=rect)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
 
 
-def _draw_reward(ax, runs, color, name, transform=None):
-    """Seed-mean (± std) evaluation curve of a group of runs; `transform(run, returns)` rescales returns."""
+def _draw_reward(ax, runs, color, name):
+    """Seed-mean (± std) evaluation curve of a group of runs."""
     steps = runs[0].eval_curve[:, 0]
     n = min(len(r.eval_curve) for r in runs)
-    curves = np.array([r.eval_curve[:n, 1] if transform is None else transform(r, r.eval_curve[:n, 1])
-                       for r in runs])
+    curves = np.array([r.eval_curve[:n, 1] for r in runs])
     mean = curves.mean(0)
     ax.plot(steps[:n], mean, color=color, label=name)
     if len(runs) > 1:
         ax.fill_between(steps[:n], mean - curves.std(0), mean + curves.std(0), color=color, alpha=0.15)
 
 
-def _cost_grid(runs, points: int = 400) -> np.ndarray:
-    return np.linspace(0, runs[0].config.total_steps, points)
-
-
 def _draw_cost(ax, runs, color, name):
-    grid = _cost_grid(runs)
+    grid = np.linspace(0, runs[0].config.total_steps, 400)
     cost = np.array([r.cost_curve(grid) for r in runs]).mean(0)
     ax.plot(grid, np.maximum(cost, 0.8), color=color, label=name)  # 0.8: zero on a log axis
 
@@ -129,10 +124,7 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=9, frameon=False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, path, rect=(0, 0.04, 1, 1))  # room for the shared legend below
 
 
 def atari_summary(results, points: int = 50) -> dict[str, dict[str, np.ndarray]]:
