@@ -17,11 +17,22 @@ import time
 
 import numpy as np
 import torch
-
-from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
-                    median_of, report_loop_and_criteria, seconds_per_env_step, update_seconds)
+from common import (
+    CRITERIA,
+    act_seconds,
+    env_seconds_per_step,
+    filled_agent,
+    hours,
+    machine_line,
+    median_of,
+    report_loop_and_criteria,
+    seconds_per_env_step,
+    update_seconds,
+)
 
 import lsrl_lab
+from lsrl_lab.criteria.feature import feature_similarity
+from lsrl_lab.criteria.policy import policy_difference
 
 ENV = "atari:Pong"
 
@@ -37,7 +48,7 @@ def main():
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--steps", type=int, default=3_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=1_000)
-    p.add_argument("--threads", type=int, default=1, help="torch threads (train() uses 1 by default)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s torch_threads, 1 by default)")
     p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
                    help="criteria to time against none (comma-separated; '' for none)")
     args = p.parse_args()
@@ -47,8 +58,7 @@ def main():
     def make(criterion, **extra):
         return lsrl_lab.make_config(ENV, criterion, preset="paper", total_steps=args.steps,
                                     learning_starts=args.learning_starts, eval_every=args.steps,
-                                    eval_episodes=1, replay_capacity=50_000, progress=False,
-                                    torch_threads=args.threads, **extra)
+                                    eval_episodes=1, replay_capacity=50_000, **extra)
 
     env_s = median_of(args.repeats, lambda: env_seconds_per_step(ENV, 5_000))
     print(f"Pong env alone (84x84 grey, action repeat 4, max-pool): {1 / env_s:,.0f} agent steps/s "
@@ -59,9 +69,8 @@ def main():
     print(f"acting alone (Nature CNN, batch 1): {act_s * 1e3:.2f} ms/step")
     print(f"update alone (batch 32, sampling included): {upd_s * 1e3:.1f} ms")
     states = agent.recent_states(512, 10_000, np.random.default_rng(0))
-    checks = {"policy check (2 full passes over 512 states)": lambda: agent.policy_difference(states),
-              "feature check (2 encoder passes over 512 states)":
-                  lambda: (agent.features("deployed", states), agent.features("online", states))}
+    checks = {"policy check (2 full passes over 512 states)": lambda: policy_difference(agent, states),
+              "feature check (2 encoder passes over 512 states)": lambda: feature_similarity(agent, states)}
     for name, fn in checks.items():
         print(f"{name}: {median_of(args.repeats, lambda: timed(fn)) * 1e3:.0f} ms")
 

@@ -15,9 +15,15 @@ import argparse
 import dataclasses
 
 import torch
-
-from common import (act_seconds, env_seconds_per_step, filled_agent, machine_line, median_of,
-                    report_loop_and_criteria, update_seconds)
+from common import (
+    act_seconds,
+    env_seconds_per_step,
+    filled_agent,
+    machine_line,
+    median_of,
+    report_loop_and_criteria,
+    update_seconds,
+)
 
 import lsrl_lab
 
@@ -37,7 +43,7 @@ def main():
     def make(criterion):
         return lsrl_lab.make_config("gymic", criterion, preset="paper", total_steps=args.steps,
                                     learning_starts=args.learning_starts, eval_every=args.steps,
-                                    eval_episodes=1, replay_capacity=100_000, progress=False)
+                                    eval_episodes=1, replay_capacity=100_000)
 
     base = make("none")
     for fused in (False, True):

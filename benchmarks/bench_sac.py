@@ -14,9 +14,18 @@ from __future__ import annotations
 import argparse
 
 import torch
-
-from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
-                    median_of, report_loop_and_criteria, seconds_per_env_step, update_seconds)
+from common import (
+    CRITERIA,
+    act_seconds,
+    env_seconds_per_step,
+    filled_agent,
+    hours,
+    machine_line,
+    median_of,
+    report_loop_and_criteria,
+    seconds_per_env_step,
+    update_seconds,
+)
 
 import lsrl_lab
 
@@ -34,7 +43,7 @@ def main():
     def make(criterion):
         return lsrl_lab.make_config(args.env, criterion, preset="paper", total_steps=args.steps,
                                     learning_starts=args.learning_starts, eval_every=args.steps,
-                                    eval_episodes=1, replay_capacity=100_000, progress=False)
+                                    eval_episodes=1, replay_capacity=100_000)
 
     env_s = median_of(args.repeats, lambda: env_seconds_per_step(args.env, 10_000))
     print(f"{args.env} env alone: {1 / env_s:,.0f} steps/s ({env_s * 1e6:.0f} us)")

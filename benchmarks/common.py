@@ -20,8 +20,9 @@ from threadpoolctl import threadpool_limits
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lsrl_lab.envs import make_env  # noqa: E402
-from lsrl_lab.experiment import build_agent  # noqa: E402
-from lsrl_lab.loop import FrameStack, run  # noqa: E402
+from lsrl_lab.loop import run
+from lsrl_lab.replay import FrameStack  # noqa: E402
+from lsrl_lab.runs import build_agent  # noqa: E402
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 threadpool_limits(1, user_api="blas")  # as train() does: numpy's BLAS on one thread, like torch

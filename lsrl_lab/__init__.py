@@ -4,18 +4,22 @@ Public entry points:
 
     cfg = lsrl_lab.make_config(env="gymic", criterion="feature", preset="smoke", seed=0)
     result = lsrl_lab.train(cfg)      # RunResult: switch_steps, switching_cost, eval_curve, ...
+    lsrl_lab.compare([cfg, ...], "runs/mine", jobs=2)
+    lsrl_lab.benchmark("mujoco", preset="paper", seeds=(0, 1, 2))
 
 Envs: "gymic", "atari:<Game>" (the 56 games, e.g. "atari:Pong"; needs the atari extra) and
 "mujoco:<Task>" (Swimmer, HalfCheetah, Ant, Walker2d, Hopper, Humanoid; needs the mujoco extra).
+The protocol the library follows is written out in docs/protocol.md.
 
 Importing the package registers the GYMIC simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
 """
 
 __version__ = "0.1.0"
 
-from . import criteria, envs, metrics  # noqa: E402  (envs registers GYMIC)
+from . import batch, criteria, envs, metrics, results, runs  # noqa: E402  (envs registers GYMIC)
+from .batch import benchmark, compare  # noqa: E402
 from .config import Config, make_config  # noqa: E402
-from .experiment import RunResult, load_run, load_runs, train  # noqa: E402
+from .runs import RunResult, load_run, load_runs, train  # noqa: E402
 
-__all__ = ["Config", "RunResult", "criteria", "envs", "load_run", "load_runs", "make_config", "metrics",
-           "train", "__version__"]
+__all__ = ["Config", "RunResult", "batch", "benchmark", "compare", "criteria", "envs", "load_run", "load_runs",
+           "make_config", "metrics", "results", "runs", "train", "__version__"]

@@ -329,7 +329,7 @@ def _visit_streams(rng: np.random.Generator, cases: int):
 def _check_counter(counter_class, run: _Run, cases: int) -> None:
     for desc, hash_dim, obs_dim, stream in _visit_streams(run.rng, cases):
         reference = Visitation(hash_dim=hash_dim)
-        reference.bind(SimpleNamespace(discrete=True, obs_dim=obs_dim), run.rng)
+        reference.bind(SimpleNamespace(action_kind="discrete", obs_dim=obs_dim, action_dim=1), run.rng)
         student = run.call(counter_class, f"{_name(counter_class)}(A) for a stream with {desc}",
                            reference.hash.A.copy())
         for k, (where, obs, action) in enumerate(stream, start=1):

@@ -84,19 +84,13 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _for_criterion(criterion: str, overrides: dict) -> dict:
-    """The overrides that apply to `criterion`: another criterion's parameter (say n of fix) is skipped
-    when several criteria share one --set, so `--set n=200 sigma_f=0.98` tunes fix and feature at once."""
-    from . import criteria
-    criteria.get(criterion)
-    own = set(criteria.parameters(criterion))
-    others = {p for c in criteria.available() for p in criteria.parameters(c)} - own
-    return {k: v for k, v in overrides.items() if k not in others}
+def _names(text: str) -> list[str]:
+    return [n.strip() for n in text.split(",") if n.strip()]
 
 
 def cmd_run(args) -> int:
     from .config import make_config
-    from .experiment import run_name, train
+    from .runs import run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
     run_dir = Path(args.out) / run_name(cfg)
     result = train(cfg, run_dir)
@@ -108,16 +102,12 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .config import make_config
-    from .experiment import compare, format_table, summarize
+    from .batch import compare, configs_for
     from .plots import plot_comparison
-    names = [n.strip() for n in args.criteria.split(",") if n.strip()]
-    overrides = _overrides(args.set)
-    configs = [make_config(args.env, n, preset=args.preset, seed=s, **_for_criterion(n, overrides))
-               for n in names for s in args.seeds]
+    from .results import format_table, summarize
+    names = _names(args.criteria)
+    configs = configs_for([args.env], names, args.preset, args.seeds, _overrides(args.set))
     out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
-    if args.jobs < 1:
-        raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
     results = compare(configs, out, jobs=args.jobs, resume=args.resume)
     table = format_table(summarize(results)) if "none" in names else None
     figure = out / "comparison.png"
@@ -137,52 +127,29 @@ def _shard(text: str) -> tuple[int, int]:
         k, n = (int(x) for x in text.split("/"))
     except ValueError:
         raise LsrlError(f"--shard takes K/N with integers, e.g. 0/4; got {text!r}") from None
-    if not (n >= 1 and 0 <= k < n):
-        raise LsrlError(f"--shard K/N needs 0 <= K < N, got {text!r}")
     return k, n
 
 
 def cmd_benchmark(args) -> int:
-    from .config import make_config
-    from .envs import MUJOCO_TASKS, canonical_env
-    from .experiment import finished_run, compare, format_domain_table, load_runs, run_name, summarize_domain
-    if args.domain == "atari":
-        from .envs.atari import GAMES
-        names = [f"atari:{g}" for g in GAMES]
-    else:
-        names = ["gymic"] if args.domain == "gymic" else [f"mujoco:{t}" for t in MUJOCO_TASKS]
-    if args.envs:
-        prefix = "" if args.domain == "gymic" else f"{args.domain}:"
-        names = [canonical_env(prefix + e.strip()) for e in args.envs.split(",") if e.strip()]
+    from .batch import benchmark
+    from .runs import run_name
+    report = benchmark(args.domain, envs=_names(args.envs) if args.envs else None,
+                       criteria=_names(args.criteria), preset=args.preset, seeds=args.seeds,
+                       shard=_shard(args.shard), out=args.out, overrides=_overrides(args.set),
+                       jobs=args.jobs, dry_run=args.dry_run)
+    plan = report.plan
+    envs, crits, seeds = plan.shape
     k, n = _shard(args.shard)
-    if args.jobs < 1:
-        raise LsrlError(f"--jobs must be >= 1, got {args.jobs}")
-    crits = [c.strip() for c in args.criteria.split(",") if c.strip()]
-    overrides = _overrides(args.set)
-    configs = [make_config(e, c, preset=args.preset, seed=s, **_for_criterion(c, overrides))
-               for e in names for c in crits for s in args.seeds]
-    out = Path(args.out or f"runs/benchmark-{args.domain}-{args.preset}")
-    mine = configs[k::n]
-    todo = [c for c in mine if finished_run(c, out / run_name(c)) is None]
-    print(f"{len(configs)} runs in the benchmark ({len(names)} envs x {len(crits)} criteria x "
-          f"{len(args.seeds)} seeds); shard {k}/{n}: {len(mine)}, of which {len(todo)} still to run")
+    print(f"{len(plan.configs)} runs in the benchmark ({envs} envs x {crits} criteria x {seeds} seeds); "
+          f"shard {k}/{n}: {len(plan.mine)}, of which {len(plan.todo)} still to run")
     if args.dry_run:
-        print("\n".join(f"  {run_name(c)}" for c in todo))
-        return 0
-    compare(mine, out, jobs=args.jobs, resume=True)
-    wanted = {run_name(c): c for c in configs}
-    done = [r for r in load_runs(out) if wanted.get(run_name(r.config)) == r.config]
-    if len(done) < len(configs):
-        print(f"{len(done)} of {len(configs)} runs are finished in {out}; the table and figures come when all are")
-        return 0
-    table = format_domain_table(summarize_domain(done))
-    print(table)
-    (out / "rsi_table.txt").write_text(table + "\n")
-    from . import plots
-    if args.domain == "atari":
-        plots.plot_atari_summary(done, out / "fig3_atari_mean.png")
-    plots.plot_grid(done, path=out / f"grid_{args.domain}.png", ncols=8 if args.domain == "atari" else 3)
-    print(f"figures and table in {out}")
+        print("\n".join(f"  {run_name(c)}" for c in plan.todo))
+    elif not report.complete:
+        print(f"{len(report.results)} of {len(plan.configs)} runs are finished in {plan.out}; "
+              f"the table and figures come when all are")
+    else:
+        print(report.table)
+        print(f"figures and table in {plan.out}")
     return 0
 
 

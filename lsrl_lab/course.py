@@ -31,7 +31,7 @@ from pathlib import Path
 from .errors import LsrlError
 
 __all__ = ["BEGIN", "END", "HINT", "SOLUTION_ONLY", "clear_solutions", "exercise_text", "notebook_text",
-           "build", "check", "sync_notebook", "notebook_is_current"]
+           "build", "check", "notebook_is_current"]
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -271,16 +271,6 @@ def check(solutions_dir: str | os.PathLike = "solutions",
 
 
 # --- the solutions' own notebook twins ------------------------------------------------------------
-
-
-def sync_notebook(py_path: str | os.PathLike) -> Path:
-    """Write the .ipynb twin of a py:percent file (e.g. a solution after editing it); return its path."""
-    py_path = Path(py_path)
-    nb_path = py_path.with_suffix(".ipynb")
-    text = notebook_text(py_path.read_text(encoding="utf-8"))
-    if not _same_notebook(text, nb_path):
-        _write(nb_path, text)
-    return nb_path
 
 
 def notebook_is_current(py_path: str | os.PathLike) -> bool:

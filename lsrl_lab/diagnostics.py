@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .criteria.base import Criterion, Decision, StepInfo, is_count, require
-from .criteria.functional import batch_similarity
-from .errors import LsrlError
+from .criteria.base import Criterion, Decision, StepInfo
+from .criteria.feature import feature_similarity
+from .criteria.policy import policy_difference
+from .errors import LsrlError, is_count, require
 
 
 @dataclass
@@ -55,22 +56,21 @@ class SuccessiveNetworkProbe(Criterion):
         if t.updates_since_deploy > 0:
             self._probed += 1
             if self._probed % self.every == 0:
-                states = self.agent.recent_states(self.batch_size, self.recent, self.rng)
-                sim = batch_similarity(self.agent.features("deployed", states, self.layer),
-                                       self.agent.features("online", states, self.layer))
-                self.records.append((t.step, self.agent.policy_difference(states), sim))
+                states = self.view.recent_states(self.batch_size, self.recent, self.rng)
+                self.records.append((t.step, policy_difference(self.view, states),
+                                     feature_similarity(self.view, states, self.layer)))
         return Decision(True)
 
 
 def update_differences(config, every: int = 1, batch_size: int = 512, recent: int = 10_000,
-                       layer: str = "encoder") -> UpdateDifferences:
+                       layer: str = "encoder", progress: bool = True) -> UpdateDifferences:
     """Train `config` (criterion "none") and record Fig. 2's two curves every `every` updates."""
-    from .experiment import train
+    from .runs import train
 
     if config.criterion != "none":
         raise LsrlError(f"Fig. 2 is measured under criterion 'none' (deployed synced after every update); "
                         f"got {config.criterion!r}. Build the config with criterion='none'.")
     probe = SuccessiveNetworkProbe(every, batch_size, recent, layer)
-    result = train(config, criterion=probe)
+    result = train(config, criterion=probe, progress=progress)
     rec = np.array(probe.records, dtype=np.float64).reshape(-1, 3)
     return UpdateDifferences(rec[:, 0].astype(np.int64), rec[:, 1], rec[:, 2], run=result)

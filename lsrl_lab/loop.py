@@ -1,9 +1,9 @@
 """Algorithm 1, the low-switching-cost loop: the deployed policy acts, the online one learns (Sec. 4).
 
-Agent-agnostic: any agent with act / observe / update / deploy and the criterion hooks runs here.
-Switching cost (Eq. 1) counts the env steps at which the deployed policy changed: the initial
-deployment is not counted, and a deployment with no update since the last one changes nothing, so it
-is not a switch (SPEC §1). Taught in notebooks/01_low_switching_cost_rl.
+Agent-agnostic: any `interface.Agent` runs here, under any criterion, which sees the agent only as an
+`interface.CriterionView`. Switching cost (Eq. 1) counts the env steps at which the deployed policy
+changed: the initial deployment is not counted, and a deployment with no update since the last one
+changes nothing, so it is not a switch (docs/protocol.md §1). Taught in notebooks/01_low_switching_cost_rl.
 """
 
 from __future__ import annotations
@@ -14,26 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .criteria.base import Criterion, StepInfo
-
-
-class FrameStack:
-    """The agent's observation: the last `stack` env frames, zeros before the episode's first frame.
-
-    Must match `PrioritizedReplay.stacked`, which rebuilds the same stacks from stored frames.
-    """
-
-    def __init__(self, stack: int, frame_shape, dtype=np.float32):
-        self.obs = np.zeros((stack, *frame_shape), dtype=dtype)
-
-    def reset(self, frame) -> np.ndarray:
-        self.obs[:] = 0
-        self.obs[-1] = frame
-        return self.obs.copy()
-
-    def push(self, frame) -> np.ndarray:
-        self.obs[:-1] = self.obs[1:]
-        self.obs[-1] = frame
-        return self.obs.copy()
+from .interface import Agent
+from .replay import FrameStack
 
 
 @dataclass
@@ -61,8 +43,8 @@ class LoopResult:
     wall_time: float
 
 
-def evaluate(agent, env, episodes: int, seed: int) -> float:
-    """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (SPEC §5).
+def evaluate(agent: Agent, env, episodes: int, seed: int) -> float:
+    """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (protocol §5).
 
     `env` is the evaluation env: on Atari it plays full games (no life-loss terminal).
     """
@@ -79,7 +61,7 @@ def evaluate(agent, env, episodes: int, seed: int) -> float:
     return total / episodes
 
 
-def run(agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
+def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
         eval_episodes: int, seed: int = 0, progress=None) -> LoopResult:
     """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None.
 

@@ -8,8 +8,8 @@ Everything here is a small pure function on already-collected numbers (numpy/sci
   against a reference criterion, averaged over a domain's tasks (Table 1, Table ``rsi_variant``,
   Table ``different_sigma``).
 * :func:`last_fraction_mean` -- "R is the mean evaluation return over the last 10% of training"
-  (SPEC section 5).
-* :func:`welch_pvalues` -- pairwise Welch t-tests on final switching costs (Sec. 5.2, SPEC section 5).
+  (protocol §5).
+* :func:`welch_pvalues` -- pairwise Welch t-tests on final switching costs (Sec. 5.2, protocol §5).
 * :func:`human_normalized_score`, :func:`atari_games` -- Atari human-normalised score with the table in
   ``lsrl_lab/data/atari_human_random.csv``.
 """
@@ -26,6 +26,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 from scipy import stats
+
+from .names import name_key
 
 __all__ = [
     "rsi",
@@ -98,7 +100,7 @@ def rsi(
         ref_reward: R̂, the reward of the reference run (unconstrained RL, "None"). May be negative:
             the ``sign(R̂)`` term makes the threshold ``(1 + σ)·R̂`` then, i.e. still "at most a
             fraction σ worse". For R̂ = 0 the threshold is 0 (``R_J > 0`` is required).
-        ref_cost: Ĉ, the reference switching cost. Callers choose the convention (SPEC section 1):
+        ref_cost: Ĉ, the reference switching cost. Callers choose the convention (protocol §1):
             the measured cost of the None run, or the number of env steps after learning starts.
         sigma: σ_RSI in [0, 1), the maximum tolerated relative reward drop (paper: 0.2).
         log: natural log (Eq. 2, the paper's main metric) or the no-log variant (appendix C.1).
@@ -107,30 +109,8 @@ def rsi(
         The RSI as a float. Log form: 0 when the reward test fails *or* the cost did not improve.
         No-log form: 0 when the reward test fails, otherwise ``max(Ĉ/C_J, 1) >= 1``.
 
-    Zero costs: Eq. 1 counts switches, so a run that never switched (C = 0) is maximally cheap but
-    makes Ĉ/C undefined. Both costs are therefore floored at one switch, ``C := max(C, 1)``
-    (a never-switching criterion scores ``ln Ĉ``, the same as one that switched once). The floor also
-    applies to seed-averaged costs below 1. Negative or non-finite costs raise ``ValueError``.
-
-    The indicator is strict (``>``), as written in Eq. 2 and appendix C.1. (Appendix C.2's prose
-    says σ = 0 "requires strictly better or equal" reward; the equation, followed here, excludes
-    equality. This only matters for exact ties such as the reference scored against itself.)
-
-    What the paper's tables say about the no-log variant's indicator (GYMIC row of Table
-    ``rsi_variant`` vs Table 1): Feature 15152 / 9.63, Policy 64 / 4.16, Info 7210 / 8.88,
-    Visitation 1 / 0.0, FIX_1000 1000 / 6.91. For Feature, Policy, Info and FIX the log value is
-    ln of the no-log value (ln 15152 = 9.63, ln 64 = 4.16, ln 7210 = 8.88, ln 1000 = 6.91), so the
-    no-log column is Ĉ/C_J itself. Visitation is the informative one: its log RSI is 0 while its
-    no-log value is 1, not 0. That is only consistent with the reward test *passing* and the cost
-    ratio being <= 1 (Visitation switched about as often as None; Sec. 5.2 finds no significant cost
-    difference between the two), so ``ln(max(ratio, 1)) = ln 1 = 0`` and ``max(ratio, 1) = 1``.
-    Had Visitation failed the reward test, applying the indicator would give 0 in both tables.
-    Hence the table reproduces with the indicator applied in both forms, exactly as the appendix
-    C.1 equation is written, and this function applies it in both. The consequence worth knowing:
-    in the no-log form "no cost improvement" scores 1 but "reward dropped too much" scores 0, so
-    the floor of that metric is not the value of an un-improved criterion. (GYMIC alone cannot
-    distinguish this from an indicator-free no-log form, since Visitation passes the reward test;
-    the appendix equation settles it.)
+    Zero costs are floored at one switch, the indicator is strict, and the no-log form keeps it: the
+    reasons (and what the paper's tables imply) are in docs/rsi.md.
 
     Examples:
         >>> round(rsi(13.0, 1.0, 13.0, 15152.0), 2)        # Table 1, GYMIC Feature
@@ -184,7 +164,7 @@ def rsi_table(
             Every task must contain the ``reference`` criterion and the same set of criteria (a
             domain average over different task sets would not be comparable; subset first).
         reference: name of the reference criterion; its entry gives R̂ and, unless overridden, Ĉ
-            (the "none-run" convention of SPEC section 1).
+            (the "none-run" convention of protocol §1).
         sigma: σ_RSI, see :func:`rsi`.
         log: Eq. 2 (True) or the appendix C.1 no-log variant (False).
         ref_cost: optional ``{task: Ĉ}`` overriding the reference cost of every task, e.g. the number
@@ -261,7 +241,7 @@ def last_fraction_mean(
 ) -> float:
     """Mean of the evaluation points in the last ``fraction`` of training (the R of Eq. 2).
 
-    SPEC section 5: "R is the mean evaluation return over the last 10% of training". The window is the
+    protocol §5: "R is the mean evaluation return over the last 10% of training". The window is the
     half-open interval ``((1 - fraction) * T, T']`` of env steps, with ``T = total_steps`` (the training
     budget) or ``max(steps)`` when ``total_steps`` is None; points are selected by ``step > (1 - fraction)
     * T`` (points past ``T`` are kept). The strict bound means evenly spaced evaluations at
@@ -315,7 +295,7 @@ def _welch_p(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def welch_pvalues(costs: Mapping[str, Sequence[float]]) -> tuple[list[str], np.ndarray]:
-    """Pairwise two-sample Welch t-test p-values on final switching costs (Sec. 5.2; SPEC section 5).
+    """Pairwise two-sample Welch t-test p-values on final switching costs (Sec. 5.2; protocol §5).
 
     The paper tests, for each pair of criteria, whether their switching costs differ, pooling "all the
     experiment trials across all the environments and seeds" of a domain. Pass that pool:
@@ -355,10 +335,6 @@ def welch_pvalues(costs: Mapping[str, Sequence[float]]) -> tuple[list[str], np.n
 # --------------------------------------------------------------------------------------------------
 
 
-def _normalise_game(name: str) -> str:
-    return str(name).strip().lower().replace("_", "")
-
-
 @functools.lru_cache(maxsize=1)
 def _atari_table() -> tuple[tuple[str, float, float, bool], ...]:
     text = resources.files("lsrl_lab").joinpath("data").joinpath("atari_human_random.csv").read_text(encoding="utf-8")
@@ -370,7 +346,7 @@ def _atari_table() -> tuple[tuple[str, float, float, bool], ...]:
 
 @functools.lru_cache(maxsize=1)
 def _atari_index() -> dict[str, tuple[float, float]]:
-    return {_normalise_game(g): (rnd, hum) for g, rnd, hum, _ in _atari_table()}
+    return {name_key(g): (rnd, hum) for g, rnd, hum, _ in _atari_table()}
 
 
 def atari_games(benchmark_only: bool = True) -> list[str]:
@@ -383,14 +359,14 @@ def atari_games(benchmark_only: bool = True) -> list[str]:
 
 
 def human_normalized_score(game: str, score):
-    """Human-normalised score ``(score - random) / (human - random)`` (SPEC section 4).
+    """Human-normalised score ``(score - random) / (human - random)`` (protocol §4).
 
     Random and human reference scores come from ``lsrl_lab/data/atari_human_random.csv``. ``game`` is
     matched case-insensitively with underscores ignored, so ``"montezuma_revenge"``,
     ``"MontezumaRevenge"`` (ALE spelling) and ``"Pong"`` all work. ``score`` may be a number (a float
     is returned) or array-like (an ndarray is returned). Unknown games raise ``ValueError``.
     """
-    key = _normalise_game(game)
+    key = name_key(game)
     index = _atari_index()
     if key not in index:
         raise ValueError(

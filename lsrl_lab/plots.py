@@ -12,18 +12,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import criteria
 from .errors import LsrlError
-
-COLORS = {"none": "#444444", "fix": "#1f77b4", "policy": "#ff7f0e", "feature": "#d62728",
-          "visitation": "#2ca02c", "info": "#9467bd"}
 
 
 def label(result) -> str:
-    """The paper's name for a run's criterion: None, FIX_1000, Policy, Feature, Visitation, Info."""
-    c = result.config.criterion
-    if c == "fix":
-        return f"FIX_{result.config.criterion_params.get('n', 1000)}"
-    return c.capitalize()
+    """The paper's name for a run's criterion (its class's label): None, FIX_1000, Policy, Feature, ..."""
+    return criteria.label(result.config.criterion, result.config.criterion_params)
+
+
+def color_of(result) -> str | None:
+    """The criterion's colour in every figure (its class's `color`; None: matplotlib's next one)."""
+    return criteria.get(result.config.criterion).color
 
 
 def _group(results, key=label) -> dict[str, list]:
@@ -82,7 +82,7 @@ def plot_comparison(results, path=None, title: str | None = None):
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 2]})
     for name, runs in _group(results).items():
-        color = COLORS.get(runs[0].config.criterion)
+        color = color_of(runs[0])
         _draw_reward(top, runs, color, name)
         _draw_cost(bottom, runs, color, name)
     _style_pair(top, bottom)
@@ -110,7 +110,7 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     for i, env in enumerate(envs):
         top, bottom = axes[2 * (i // ncols), i % ncols], axes[2 * (i // ncols) + 1, i % ncols]
         for name, runs in _group(by_env[env]).items():
-            color = COLORS.get(runs[0].config.criterion)
+            color = color_of(runs[0])
             _draw_reward(top, runs, color, name)
             _draw_cost(bottom, runs, color, name)
         _style_pair(top, bottom, ylabel="return" if i % ncols == 0 else "", legend=False)
@@ -166,7 +166,7 @@ def plot_atari_summary(results, path=None, title: str | None = None):
     summary = atari_summary(results)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     for name, s in summary.items():
-        color = COLORS.get(s["criterion"])
+        color = criteria.get(s["criterion"]).color
         left.plot(s["steps"], s["hns"], color=color, label=name)
         right.plot(s["steps"], np.maximum(s["cost"], 1e-5), color=color, label=name)
     games = max(s["games"] for s in summary.values())

@@ -1,5 +1,8 @@
 """Replay memory: frames stored once, stacks rebuilt at sampling time, a batched sum tree (paper App. B.1).
 
+`UniformReplay` (SAC) and `PrioritizedReplay` (Rainbow) share one ring (`ReplayRing`); `FrameStack` builds
+the agent's observation while acting, and must agree with `ReplayRing.stacked`, which rebuilds it.
+
 Prioritised experience replay (Schaul et al. 2016), proportional variant with exponent omega = 0.5 and
 importance-sampling exponent beta annealed 0.4 -> 1 (Table "basic hyper-parameters of Rainbow"); n-step
 returns (n = 3). Each env frame is written once; the agent's stacked observation (the last `stack` frames,
@@ -113,6 +116,26 @@ def n_step_returns(rewards: np.ndarray, episode_ended: np.ndarray, gamma: float)
     return G, m
 
 
+class FrameStack:
+    """The agent's observation: the last `stack` env frames, zeros before the episode's first frame.
+
+    Must match `ReplayRing.stacked`, which rebuilds the same stacks from stored frames.
+    """
+
+    def __init__(self, stack: int, frame_shape, dtype=np.float32):
+        self.obs = np.zeros((stack, *frame_shape), dtype=dtype)
+
+    def reset(self, frame) -> np.ndarray:
+        self.obs[:] = 0
+        self.obs[-1] = frame
+        return self.obs.copy()
+
+    def push(self, frame) -> np.ndarray:
+        self.obs[:-1] = self.obs[1:]
+        self.obs[-1] = frame
+        return self.obs.copy()
+
+
 @dataclass
 class Batch:
     """A sampled minibatch; `discount` is gamma^m times 0 at terminal states (the bootstrap weight)."""
@@ -126,8 +149,9 @@ class Batch:
     weights: np.ndarray
 
 
-class PrioritizedReplay:
-    """Proportional prioritised n-step replay over a ring of frames.
+class ReplayRing:
+    """An n-step replay over a ring of frames; the sum tree marks (and, when prioritised, weighs) what
+    can be sampled. Subclasses say how a batch is drawn.
 
     Args:
         capacity: entries in the ring (one per env step plus one per episode end).
@@ -135,21 +159,17 @@ class PrioritizedReplay:
         stack: frames per agent observation (4 in the paper).
         multi_step: n of the n-step return.
         gamma: discount factor.
-        priority_exponent: omega; stored priorities are |TD|^omega.
         action_shape, action_dtype: () int64 for discrete actions, (d,) float32 for continuous.
-        prioritized: False samples uniformly (the same ring, for agents without PER).
         seed: seeds the sampling generator.
     """
 
     def __init__(self, capacity: int, frame_shape, frame_dtype=np.float32, stack: int = 4,
-                 multi_step: int = 3, gamma: float = 0.99, priority_exponent: float = 0.5,
-                 action_shape=(), action_dtype=np.int64, prioritized: bool = True, seed: int = 0):
+                 multi_step: int = 3, gamma: float = 0.99, action_shape=(), action_dtype=np.int64,
+                 seed: int = 0):
         if capacity <= stack + multi_step:
             raise ValueError(f"replay capacity {capacity} is too small for stack={stack}, n={multi_step}")
         self.capacity = int(capacity)
         self.stack, self.multi_step, self.gamma = int(stack), int(multi_step), float(gamma)
-        self.priority_exponent = float(priority_exponent)
-        self.prioritized = prioritized
         self.frames = np.zeros((capacity, *frame_shape), dtype=frame_dtype)
         self.actions = np.zeros((capacity, *action_shape), dtype=action_dtype)
         self.rewards = np.zeros(capacity, dtype=np.float32)
@@ -165,6 +185,11 @@ class PrioritizedReplay:
 
     def __len__(self) -> int:
         return self.size
+
+    @property
+    def ready(self) -> bool:
+        """Whether a complete transition (one with its n successors, or its episode's end) is stored."""
+        return self.tree.total > 0
 
     def _write(self, frame, action, reward, h: int, marker: bool, terminal: bool) -> int:
         w = self.pos
@@ -222,27 +247,9 @@ class PrioritizedReplay:
                      returns=G.astype(np.float32), next_obs=self.stacked(nxt),
                      discount=discount.astype(np.float32), weights=w.astype(np.float32))
 
-    def sample(self, batch_size: int, beta: float = 0.4) -> Batch:
-        """A prioritised batch with importance-sampling weights (N P(i))^-beta / max, or a uniform one."""
-        if self.tree.total <= 0:
+    def _require_ready(self) -> None:
+        if not self.ready:
             raise ValueError("the replay holds no complete transition yet")
-        if not self.prioritized:  # uniform over complete transitions: redraw the few that are not
-            idx = self.rng.integers(0, self.size, size=batch_size)
-            bad = self.tree.get(idx) <= 0
-            while bad.any():
-                idx[bad] = self.rng.integers(0, self.size, size=int(bad.sum()))
-                bad = self.tree.get(idx) <= 0
-            return self.get(idx)
-        idx = self.tree.sample(batch_size, self.rng)
-        probs = self.tree.get(idx) / self.tree.total
-        weights = (self.size * probs) ** -beta
-        return self.get(idx, weights / weights.max())
-
-    def update_priorities(self, idx, td_errors) -> None:
-        """Priorities p = |delta|^omega for the sampled transitions (duplicates allowed)."""
-        p = np.power(np.abs(np.asarray(td_errors, dtype=np.float64)) + 1e-8, self.priority_exponent)
-        self.tree.update(idx, p)
-        self.max_priority = max(self.max_priority, float(p.max()))
 
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> np.ndarray:
         """`batch_size` states drawn uniformly from the most recent `recent` transitions (Sec. 4.3)."""
@@ -256,3 +263,45 @@ class PrioritizedReplay:
         # A marker holds a final state, not a transition: use the transition just before it.
         idx = np.where(self.is_marker[idx], (idx - 1) % self.capacity, idx)
         return self.stacked(idx)
+
+
+class UniformReplay(ReplayRing):
+    """Uniform n-step replay over complete transitions (SAC: no prioritisation)."""
+
+    def sample(self, batch_size: int) -> Batch:
+        """`batch_size` complete transitions drawn uniformly, with replacement."""
+        self._require_ready()
+        idx = self.rng.integers(0, self.size, size=batch_size)
+        bad = self.tree.get(idx) <= 0  # pending or overwritten entries: redraw the few that are
+        while bad.any():
+            idx[bad] = self.rng.integers(0, self.size, size=int(bad.sum()))
+            bad = self.tree.get(idx) <= 0
+        return self.get(idx)
+
+
+class PrioritizedReplay(ReplayRing):
+    """Proportional prioritised n-step replay (Schaul et al. 2016); new transitions enter at max priority.
+
+    Args: those of `ReplayRing`, plus priority_exponent (omega; stored priorities are |TD|^omega).
+    """
+
+    def __init__(self, capacity: int, frame_shape, frame_dtype=np.float32, stack: int = 4,
+                 multi_step: int = 3, gamma: float = 0.99, priority_exponent: float = 0.5,
+                 action_shape=(), action_dtype=np.int64, seed: int = 0):
+        super().__init__(capacity, frame_shape, frame_dtype, stack, multi_step, gamma, action_shape,
+                         action_dtype, seed)
+        self.priority_exponent = float(priority_exponent)
+
+    def sample(self, batch_size: int, beta: float = 0.4) -> Batch:
+        """A prioritised batch with importance-sampling weights (N P(i))^-beta / max."""
+        self._require_ready()
+        idx = self.tree.sample(batch_size, self.rng)
+        probs = self.tree.get(idx) / self.tree.total
+        weights = (self.size * probs) ** -beta
+        return self.get(idx, weights / weights.max())
+
+    def update_priorities(self, idx, td_errors) -> None:
+        """Priorities p = |delta|^omega for the sampled transitions (duplicates allowed)."""
+        p = np.power(np.abs(np.asarray(td_errors, dtype=np.float64)) + 1e-8, self.priority_exponent)
+        self.tree.update(idx, p)
+        self.max_priority = max(self.max_priority, float(p.max()))

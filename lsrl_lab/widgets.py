@@ -1,47 +1,12 @@
 """Interactive pieces for the lessons (ipywidgets), each with a static fallback (paper Sec. 4.2-4.4).
 
-The one piece so far is the *threshold explorer*: an adaptive criterion records its statistic at
-every check (`RunResult.trace`: env step, statistic), so one can ask "how often would this run have
-switched with another sigma_f (or sigma_p)?" without retraining.
-
-* :func:`replay_threshold` -- pure function: the env steps at which a threshold would have switched
-  on a recorded trace, and how many.
-* :func:`first_divergence`, :func:`update_schedule`, :func:`criterion_rule` -- where a replay stops
-  being exact, when the agent updated, which rule and threshold a run used.
-* :func:`plot_threshold_replay` -- static figure: the trace, one line per threshold, its switches.
-* :func:`threshold_explorer` -- a FloatSlider driving that figure in a live Jupyter kernel; the
-  static figure for a few thresholds everywhere else (scripts, nbmake, ``LSRL_SMOKE=1``).
-
-What a replay can and cannot tell you
--------------------------------------
-Replaying a recorded trace with another threshold is **exact only up to the first switch that
-differs** from the recorded run. Up to that step the hypothetical run saw the same states, the same
-online network and the same deployed network, so it computed the same statistic and its decisions
-are exactly the ones shown. After it, the two runs deployed different networks: the statistic
-compares online against the *deployed* network, so from then on it (and the episodes the deployed
-policy produced) would have been different. Typical biases after the divergence, for the feature
-criterion: a stricter threshold (lower sigma_f) looks as if it never switched, because the recorded
-run reset the similarity to ~1 at each of its own switches before it could fall that far; a looser
-one (higher sigma_f) is over-counted, because consecutive checks below it would each have been
-compared with a freshly deployed network in a real run. The figure therefore draws each threshold's
-switches filled up to its divergence step and hollow after it.
-
-Record the trace from a run that rarely switches (a low sigma_f, a high sigma_p): its deployed
-network stays fixed for long stretches, so the trace shows how far the online network drifts from
-one fixed deployed network, and the replay stays exact up to the first switch of any threshold
-looser than the recording's -- "when would sigma_f first have fired?" is then answered exactly
-(notebooks/02_gymic checks this against a real run). Counts after the divergence are a rough guide
-at best, typically an over-count; to know them, train with that threshold.
-
-Two more details. Eq. 1 counts a deployment only if the online network changed since the last one:
-given a RunResult, the replay skips firing checks with no update since the previous replayed switch
-(`update_schedule`; this matters for the info criterion, whose statistic is traced at every step,
-warm-up included). The info criterion's traced statistic is the growth of lambda_min since the
-previous switch, so it too depends on where the switches were. Forced deployments (reset-checking
-on very long episodes) are not in the trace; they appear in ``RunResult.switch_steps`` and count as
-recorded switches when the divergence step is found.
-
-Taught in notebooks/02_gymic.
+The *threshold explorer*: an adaptive criterion records its statistic at every check (`RunResult.trace`),
+so one can ask "how often would this run have switched with another sigma_f (or sigma_p)?" without
+retraining. `replay_threshold` is the pure function; `plot_threshold_replay` the static figure;
+`threshold_explorer` a slider in a live kernel, the static figure elsewhere. Which rule and threshold a
+run used comes from its criterion class (`Criterion.threshold`). A replay is exact only up to the first
+switch that differs from the recorded run: docs/threshold_explorer.md says why, and what the counts
+after that step mean. Taught in notebooks/02_gymic.
 """
 
 from __future__ import annotations
@@ -51,6 +16,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from . import criteria
 from .errors import LsrlError
 
 __all__ = ["Replay", "RULES", "replay_threshold", "update_schedule", "first_divergence", "criterion_rule",
@@ -59,10 +25,6 @@ __all__ = ["Replay", "RULES", "replay_threshold", "update_schedule", "first_dive
 #: How each threshold rule fires: "le" for the feature criterion (sim(B) <= sigma_f), "ge" for the
 #: policy criterion (delta >= sigma_p) and the info criterion (growth of lambda_min >= 2).
 RULES = {"le": np.less_equal, "ge": np.greater_equal}
-
-# criterion name -> (rule, parameter holding its threshold or None, default threshold)
-_CRITERION_RULES = {"feature": ("le", "sigma_f", 0.97), "policy": ("ge", "sigma_p", 0.5),
-                    "info": ("ge", None, 2.0)}
 
 
 class Replay(NamedTuple):
@@ -106,7 +68,7 @@ def replay_threshold(trace, threshold: float, rule: str, update_steps=None) -> R
     Returns:
         ``Replay(steps, count)``: the env steps (int64, in trace order) and ``len(steps)``.
 
-    Exact only up to the first switch that differs from the recorded run (module docstring;
+    Exact only up to the first switch that differs from the recorded run (docs/threshold_explorer.md;
     :func:`first_divergence` finds that step). NaN statistics never switch.
 
     Examples:
@@ -144,7 +106,7 @@ def update_schedule(config) -> np.ndarray | None:
 def first_divergence(replayed: Sequence[int], recorded: Sequence[int]) -> int | None:
     """First env step at which two switch lists differ (a switch in one and not the other); None if equal.
 
-    A replay is exact up to and including this step (module docstring).
+    A replay is exact up to and including this step (docs/threshold_explorer.md).
     """
     a, b = set(np.asarray(replayed, dtype=np.int64).tolist()), set(np.asarray(recorded, dtype=np.int64).tolist())
     diff = a ^ b
@@ -152,14 +114,14 @@ def first_divergence(replayed: Sequence[int], recorded: Sequence[int]) -> int | 
 
 
 def criterion_rule(result) -> tuple[str, float]:
-    """(rule, threshold the run used) for a feature, policy or info run; LsrlError for the others."""
+    """(rule, threshold the run used), from the run's criterion class; LsrlError if it has no threshold."""
     name = result.config.criterion
-    if name not in _CRITERION_RULES:
+    cls = criteria.get(name)
+    if cls.threshold is None:
+        replayable = [c for c in criteria.available() if criteria.get(c).threshold is not None]
         raise LsrlError(f"criterion {name!r} has no threshold to replay; the explorer works on runs of "
-                        f"{', '.join(_CRITERION_RULES)} (visitation fires on counts 1, 2, 4, ..., not on a threshold)")
-    rule, param, default = _CRITERION_RULES[name]
-    threshold = result.config.criterion_params.get(param, default) if param else default
-    return rule, float(threshold)
+                        f"{', '.join(replayable)}")
+    return cls.threshold.rule, cls.threshold.value(result.config.criterion_params, criteria.parameters(name))
 
 
 def _split(result_or_trace):
@@ -220,19 +182,23 @@ def plot_threshold_replay(result_or_trace, thresholds: Sequence[float], rule: st
         y = trace[order[np.searchsorted(trace[order, 0], rep.steps)], 1] if rep.count else np.zeros(0)
         ax.plot(rep.steps[exact], y[exact], "o", ms=sizes[i], color=color, zorder=3 + z)
         ax.plot(rep.steps[~exact], y[~exact], "o", ms=sizes[i], mfc="none", color=color, zorder=3 + z)
-    sym = "≤" if rule == "le" else "≥"
-    title = f"replayed thresholds: switch where statistic {sym} threshold"
-    if run is not None:
-        params = ", ".join(f"{k} = {v:g}" for k, v in run.config.criterion_params.items()
-                           if k in ("sigma_f", "sigma_p"))
-        title = f"{run.config.criterion} run ({params + ', ' if params else ''}seed {run.config.seed}, " \
-                f"{run.switching_cost} recorded switches in grey)\n{title}; filled: exact, hollow: after divergence"
-    ax.set_title(title, fontsize=9)
+    ax.set_title(_title(run, rule), fontsize=9)
     ax.set_xlabel("env steps")
     ax.set_ylabel("statistic")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best", framealpha=0.85, title="threshold: replayed switches", title_fontsize=7)
     return ax
+
+
+def _title(run, rule: str) -> str:
+    sym = "≤" if rule == "le" else "≥"
+    title = f"replayed thresholds: switch where statistic {sym} threshold"
+    if run is None:
+        return title
+    param = criteria.get(run.config.criterion).threshold
+    params = f"{param.param} = {criterion_rule(run)[1]:g}, " if param and param.param else ""
+    return (f"{run.config.criterion} run ({params}seed {run.config.seed}, {run.switching_cost} recorded switches "
+            f"in grey)\n{title}; filled: exact, hollow: after divergence")
 
 
 def interactive_available() -> bool:
@@ -248,8 +214,8 @@ def interactive_available() -> bool:
     if "PYTEST_CURRENT_TEST" in os.environ:
         return False
     try:
-        from IPython import get_ipython
         import ipywidgets  # noqa: F401
+        from IPython import get_ipython
     except ImportError:
         return False
     shell = get_ipython()
@@ -301,8 +267,8 @@ def threshold_explorer(result, rule: str | None = None, thresholds: Sequence[flo
 
     Returns a :class:`ThresholdExplorer`; leave it as the last expression of a cell to show it. It
     never blocks: the slider only redraws on change, and anything that cannot build a widget falls
-    back to the static figure. Read the module docstring before trusting the counts: a replay is
-    exact only up to the first switch that differs from the recorded run.
+    back to the static figure. Read docs/threshold_explorer.md before trusting the counts: a replay
+    is exact only up to the first switch that differs from the recorded run.
     """
     import matplotlib.pyplot as plt
 
@@ -325,6 +291,11 @@ def threshold_explorer(result, rule: str | None = None, thresholds: Sequence[flo
     return ThresholdExplorer("static", fig, None, rule)
 
 
+def _slider_name(result) -> str:
+    param = criteria.get(result.config.criterion).threshold.param
+    return {"sigma_f": "σ_f", "sigma_p": "σ_p"}.get(param, param or "threshold")
+
+
 def _slider(result, rule: str, own: float, trace: np.ndarray) -> ThresholdExplorer:
     import ipywidgets as widgets
     import matplotlib.pyplot as plt
@@ -335,7 +306,7 @@ def _slider(result, rule: str, own: float, trace: np.ndarray) -> ThresholdExplor
     if hi - lo < 1e-9:
         lo, hi = lo - 0.01, hi + 0.01
     slider = widgets.FloatSlider(value=own, min=lo, max=hi, step=(hi - lo) / 200, readout_format=".4f",
-                                 description="σ_f" if rule == "le" else "σ", continuous_update=False,
+                                 description=_slider_name(result), continuous_update=False,
                                  layout=widgets.Layout(width="70%"))
     out = widgets.Output()
     box = widgets.VBox([slider, out])

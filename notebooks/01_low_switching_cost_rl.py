@@ -10,7 +10,7 @@
 #
 # **Objectives.** After this lesson you can
 # 1. state Algorithm 1 and the switching cost of Eq. 1, including the counting rules this library
-#    uses (SPEC §1);
+#    uses ([protocol §1](../docs/protocol.md));
 # 2. name the four properties a good criterion should have (Sec. 1);
 # 3. run each of the six criteria of Algorithm 2 (None, FIX_n, policy, feature, visitation, info)
 #    through the library and explain what makes it fire;
@@ -35,7 +35,7 @@
 # | SimHash φ(x) = sign(A g(x)) and visit counts | [`lsrl_lab/hashing.py`](../lsrl_lab/hashing.py) |
 # | the dueling C51 network and its features | [`lsrl_lab/agents/networks.py`](../lsrl_lab/agents/networks.py), [`lsrl_lab/agents/rainbow.py`](../lsrl_lab/agents/rainbow.py) |
 # | RSI (Eq. 2), its variants and the σ sweep | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
-# | configs, presets and `train` | [`lsrl_lab/config.py`](../lsrl_lab/config.py), [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | configs, presets and `train` | [`lsrl_lab/config.py`](../lsrl_lab/config.py), [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 
 # %% tags=["parameters"]
 import os
@@ -72,7 +72,7 @@ from lsrl_lab.criteria.functional import (action_mismatch, batch_similarity, cos
                                           is_power_of, min_eigenvalue)
 from lsrl_lab.envs import make_env
 from lsrl_lab.hashing import SimHash
-from lsrl_lab.loop import FrameStack
+from lsrl_lab.replay import FrameStack
 
 # %matplotlib inline
 torch.set_num_threads(1)
@@ -107,7 +107,7 @@ torch.set_num_threads(1)
 #
 # In the library, Algorithm 1 is the function `run` in [`lsrl_lab/loop.py`](../lsrl_lab/loop.py): one
 # agent-agnostic loop of ~40 lines that you can read top to bottom. Eq. 1 counts *changes* of the
-# deployed policy, which fixes two counting rules (SPEC §1) that the loop implements:
+# deployed policy, which fixes two counting rules ([protocol §1](../docs/protocol.md)) that the loop implements:
 #
 # * **the initial deployment is not counted** — the random-init deployed network acts from step 1 at
 #   no cost, and nothing is deployed before learning starts (there is nothing new to deploy);
@@ -287,15 +287,16 @@ plt.show()
 # reaches 1, 2, 4, 8, … . States are hashed by SimHash, φ(x) = sign(A g(x)) with A a fixed k × D
 # Gaussian matrix (k = 32), so nearby states share a key. Below, a stream of states drawn around 4
 # "situations" (small noise, so each situation hashes to one key) with 2 actions feeds the library's
-# `Visitation` criterion. The criterion binds to an agent only to learn the input size and whether
-# actions are discrete; a stand-in object gives it that.
+# `Visitation` criterion. A criterion sees an agent only through the read-only view of
+# [`interface.py`](../lsrl_lab/interface.py); here it needs just the input size and the kind of action
+# space, so a stand-in object gives it that.
 
 # %%
 rng = np.random.default_rng(1)
 situations = rng.normal(size=(4, 8))
 NOISE = 0.001                                      # spread of the states around each situation
 visit = criteria.make("visitation")
-visit.bind(SimpleNamespace(discrete=True, obs_dim=8, action_vector_dim=1), np.random.default_rng(2))
+visit.bind(SimpleNamespace(action_kind="discrete", obs_dim=8, action_dim=1), np.random.default_rng(2))
 
 weights = np.array([0.5, 0.3, 0.15, 0.05])         # some situations are common, some rare
 log = {"k": [], "pair": [], "count": [], "switch": []}
@@ -445,7 +446,7 @@ plt.show()
 # What is Ĉ? For None, C_switch counts one switch per *update*, not per env step (section 1): Rainbow
 # updates every 4 env steps after a 20K-step warm-up, so over K env steps None costs (K − 20 000)/4.
 # The paper's tables mix conventions for Ĉ (per env step for GYMIC and MuJoCo, per update in the
-# released Atari code), so `metrics.rsi` takes Ĉ explicitly (SPEC §1) and the results lesson shows both.
+# released Atari code), so `metrics.rsi` takes Ĉ explicitly ([protocol §1](../docs/protocol.md)) and the results lesson shows both.
 #
 # ### The paper's GYMIC row, recomputed
 #
@@ -478,7 +479,7 @@ assert all(abs(log_table[c]["average"] - PAPER_TABLE1[c]) < 0.005 for c in RATIO
 # ln 1000 = 6.91. Visitation scores 0 in the log form but **1** in the no-log table: its reward test
 # passes, and its cost ratio is ≤ 1 (it switched about as often as None; Sec. 5.3 finds no significant
 # difference), so ln max(ratio, 1) = 0 while max(ratio, 1) = 1. `metrics.rsi` applies the indicator in
-# both forms, as the appendix equation is written; its docstring discusses this.
+# both forms, as the appendix equation is written; [`docs/rsi.md`](../docs/rsi.md) discusses this.
 #
 # One more thing the tables teach: the domain average of the log is not the log of the average. For
 # Atari and MuJoCo, Table 1's averages are far below the logs of the no-log table's averages, because
@@ -528,10 +529,8 @@ print({c: [round(v, 2) for v in sweep[c].values()][:3] for c in RATIOS}, "... (s
 # counting rules, on None and FIX_100:
 
 # %%
-run_none = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0,
-                                               progress=False))
-run_fix = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="fix", preset="smoke", seed=0,
-                                              progress=False))
+run_none = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
+run_fix = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="fix", preset="smoke", seed=0))
 for r in (run_none, run_fix):
     print(f"{r.config.criterion:<5} cost {r.switching_cost:>4}  updates {r.updates:>4}  "
           f"first switches at env steps {r.switch_steps[:6].tolist()}")
@@ -548,8 +547,7 @@ for r in (run_none, run_fix):
 # run: 40 000 env steps with a 5 000-step warm-up and σ_f = 0.97).
 
 # %%
-run_feat = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="feature", preset=RUN_PRESET, seed=0,
-                                               progress=False))
+run_feat = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="feature", preset=RUN_PRESET, seed=0))
 print(run_feat.summary())
 print("switch log (env step, forced?, sim(B) at the switch):")
 for k, forced, stat in zip(run_feat.switch_steps, run_feat.switch_forced, run_feat.switch_statistic):

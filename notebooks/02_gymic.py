@@ -36,9 +36,9 @@
 #
 # | what | module |
 # |---|---|
-# | the GYMIC simulator (its docstring documents the dynamics) | [`lsrl_lab/envs/gymic.py`](../lsrl_lab/envs/gymic.py) |
+# | the GYMIC simulator ([`docs/gymic.md`](../docs/gymic.md) documents the dynamics) | [`lsrl_lab/envs/gymic.py`](../lsrl_lab/envs/gymic.py) |
 # | presets (App. B) and `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
-# | `train`, `compare`, `summarize`, `format_table`, run folders | [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | `train`, `compare`, `summarize`, `format_table`, run folders | [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 # | Algorithm 1 and the switch log | [`lsrl_lab/loop.py`](../lsrl_lab/loop.py) |
 # | the six criteria | [`lsrl_lab/criteria/`](../lsrl_lab/criteria/) |
 # | Fig. 1-style figure | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
@@ -77,7 +77,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lsrl_lab
-from lsrl_lab import experiment, plots, widgets
+from lsrl_lab import plots, widgets
 from lsrl_lab.envs.gymic import (FEATURE_NAMES, rollout, HOURS_PER_STEP, IV_DOSE, MAX_STEPS, REWARD_DEATH, REWARD_RELEASE,
                                  VASO_DOSE, GymicEnv, decode_action, encode_action, rule_based_policy, to_physical)
 
@@ -95,7 +95,7 @@ from lsrl_lab.envs.gymic import (FEATURE_NAMES, rollout, HOURS_PER_STEP, IV_DOSE
 # balance, vascular tone, organ dysfunction, ventilation, frailty) evolves by a few lines of
 # hand-written equations, and the 46 observed features are noisy functions of that hidden state.
 # Every constant was chosen by hand or measured on the simulator itself — **nothing comes from MIMIC
-# or any patient data**, and it is a teaching testbed, not a clinical model. Its module docstring
+# or any patient data**, and it is a teaching testbed, not a clinical model. [`docs/gymic.md`](../docs/gymic.md)
 # documents the dynamics, the observation model and the calibration; read it once. What it keeps
 # from GYMIC is what matters for the benchmark: the observation and action spaces, the sparse ±15
 # reward, short stochastic episodes and a random policy that already does well.
@@ -173,7 +173,7 @@ print(f"best constant action here: iv {best[0]}, vaso {best[1]} ({const.max():+.
 # %% [markdown]
 # Both under-treatment (top-left: nothing at all) and over-treatment (bottom-right: maximal fluids
 # and pressors) are harmful; moderate doses do well. The cells are noisy: one death instead of a
-# release moves an n-episode mean by 30/n (0.75 for 40 episodes) — the docstring's calibration, with
+# release moves an n-episode mean by 30/n (0.75 for 40 episodes) — the calibration in `docs/gymic.md`, with
 # 20 000 episodes, is the reference.
 #
 # ### 1.3 One episode in physical units
@@ -246,7 +246,7 @@ print(f"room above random: {REWARD_RELEASE - random_ret.mean():.2f}; rule - rand
 # σ_f = 0.97, σ_p = 0.5, FIX_1000). The preset's values are read here, not typed in:
 
 # %%
-configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s, progress=False)
+configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s)
            for c in CRITERIA for s in SEEDS]
 first = configs[0]
 K, warmup = first.total_steps, first.agent.learning_starts
@@ -270,9 +270,9 @@ if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-02-"))
 else:
     RUN_DIR = Path("..") / "runs" / "lessons-gymic-paper"
-found = experiment.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
+found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
 reuse = [next((r for r in found if r.config == c), None) for c in configs]
-probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0, progress=False))
+probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
 sps = probe.config.total_steps / probe.wall_time
 to_train = [c for c, r in zip(configs, reuse) if r is None]
 total_steps = (sum(c.total_steps for c in configs) if to_train else 0) + K   # + the extra run of section 5
@@ -284,7 +284,7 @@ print(f"this notebook trains {len(configs) if to_train else 0} + 1 runs, {total_
       f"{JOBS} at a time: about {estimate / 60:.1f} min" + ("" if LSRL_SMOKE else f" ({estimate / 3600:.1f} h)"))
 
 # %% [markdown]
-# Now train. `experiment.compare` runs the configs `JOBS` at a time in separate processes and writes one
+# Now train. `lsrl_lab.compare` runs the configs `JOBS` at a time in separate processes and writes one
 # run folder per run (lesson 06 reads them back). The smoke run writes to a temporary folder; the full
 # run writes to `runs/lessons-gymic-paper/` and, if that folder already holds a complete set of runs
 # with exactly these configs (checked above), reuses them instead of training for an hour again.
@@ -295,7 +295,7 @@ if not to_train:
     results = reuse
     print(f"reusing {len(results)} complete runs from {RUN_DIR}")
 else:
-    results = experiment.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
+    results = lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
     print(f"trained {len(results)} runs in {time.perf_counter() - start:.0f} s into {RUN_DIR}")
 for r in results:
     s = r.summary()
@@ -322,15 +322,15 @@ plt.show()
 #
 # ## 4. The RSI table
 #
-# `experiment.summarize` averages R (mean evaluation return over the last 10% of training) and C (the
+# `results.summarize` averages R (mean evaluation return over the last 10% of training) and C (the
 # final switching cost) over seeds and computes RSI (Eq. 2, σ = 0.2) for each criterion; `format_table`
 # prints it. Two RSI columns: Ĉ = the measured cost of the None run (the library's default), and
 # Ĉ = K − warm-up (the paper's GYMIC convention, "RSI (C=K)"). Lesson 06 explains why they differ by
 # about ln 4.
 
 # %%
-rows = experiment.summarize(results)
-print(experiment.format_table(rows))
+rows = lsrl_lab.results.summarize(results)
+print(lsrl_lab.results.format_table(rows))
 row = {r["criterion"]: r for r in rows}
 PAPER = {"feature": 9.63, "policy": 4.16, "info": 8.88, "visitation": 0.0, "fix": 6.91}
 print("\npaper's Table 1, GYMIC:", ", ".join(f"{c} {v}" for c, v in PAPER.items()))
@@ -366,7 +366,7 @@ widgets.threshold_explorer(feature_run)
 
 # %%
 rare = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="feature", preset=PRESET,
-                                           seed=feature_run.config.seed, sigma_f=RARE_SIGMA_F, progress=False))
+                                           seed=feature_run.config.seed, sigma_f=RARE_SIGMA_F))
 own = feature_run.config.criterion_params["sigma_f"]
 replay = widgets.replay_threshold(rare.trace, own, "le", update_steps=widgets.update_schedule(rare.config))
 print(f"recording with sigma_f = {RARE_SIGMA_F}: {rare.switching_cost} switches, {len(rare.trace)} checks")

@@ -12,7 +12,7 @@
 #
 # **Objectives.** After this lesson you can
 # 1. say what each step of the Atari preprocessing does and why, and check it on real Pong, Asteroids
-#    and Breakout frames (App. B, the Atari table; SPEC §4);
+#    and Breakout frames (App. B, the Atari table; [protocol §4](../docs/protocol.md));
 # 2. name the components of *deterministic* Rainbow (Sec. 3 and its footnote, App. B) and find each
 #    in the library: the Nature CNN and its 3136-d features, dueling C51, double-Q, 3-step returns,
 #    PER, the count bonus, the frame-deduplicated replay and its memory arithmetic;
@@ -47,7 +47,7 @@
 # | the Nature CNN and dueling C51, `features(x, layer)` | [`lsrl_lab/agents/networks.py`](../lsrl_lab/agents/networks.py) |
 # | prioritised replay with frames stored once | [`lsrl_lab/replay.py`](../lsrl_lab/replay.py) |
 # | presets (App. B) and `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
-# | `train`, `compare`, `load_runs`, `summarize`, run folders | [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | `train`, `compare`, `load_runs`, `summarize`, run folders | [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 # | the Fig. 2 probe, `update_differences` | [`lsrl_lab/diagnostics.py`](../lsrl_lab/diagnostics.py) |
 # | Figs. 2, 3 and 4 | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
 # | human-normalised score, RSI | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
@@ -94,12 +94,14 @@ import numpy as np
 import torch
 
 import lsrl_lab
-from lsrl_lab import diagnostics, experiment, metrics, plots
+from lsrl_lab import diagnostics, metrics, plots
 from lsrl_lab.agents.rainbow import project_distribution
 from lsrl_lab.criteria import StepInfo
+from lsrl_lab.criteria.feature import feature_similarity
+from lsrl_lab.criteria.policy import policy_difference
 from lsrl_lab.envs import make_env
 from lsrl_lab.envs.atari import FRAME_SKIP, GAMES, MAX_FRAMES_PER_EPISODE, NOOP_MAX, SCREEN_SIZE
-from lsrl_lab.loop import FrameStack
+from lsrl_lab.replay import FrameStack
 
 # %matplotlib inline
 torch.set_num_threads(1)   # what train() uses: one core per run
@@ -117,10 +119,10 @@ def show(ax, image, title):
 #
 # The paper's Atari protocol is the DQN/Rainbow one. App. B's Atari table names its parts —
 # grey-scale, 84 × 84 observations, 4 stacked frames, 4 action repetitions, at most 108K frames per
-# episode — and SPEC §4 fills in the rest of that lineage: the max over the last two frames, up to
+# episode — and [protocol §4](../docs/protocol.md) fills in the rest of that lineage: the max over the last two frames, up to
 # 30 no-op starts, no sticky actions, life loss terminal for training only, FIRE after reset.
-# `make_env("atari:Pong")` builds it in three layers (the docstring of
-# [`envs/atari.py`](../lsrl_lab/envs/atari.py) says exactly what each does):
+# `make_env("atari:Pong")` builds it in three layers ([`docs/atari.md`](../docs/atari.md) says exactly
+# what each does):
 #
 # 1. the ALE game `ALE/Pong-v5` with `frameskip=1`, `repeat_action_probability=0` and a 108K-frame cap;
 # 2. Gymnasium's `AtariPreprocessing`: no-op starts, action repeat 4 with the max over the last 2
@@ -228,7 +230,7 @@ plt.show()
 # 1 to `NOOP_MAX` = 30 NOOP frames, a number drawn from the env's seeded RNG, so that a policy cannot
 # memorise one trajectory. **Sticky actions** (Machado et al. 2018, the default of ALE's v5 envs):
 # every frame, with probability 0.25 the previous action is repeated instead of the new one. The
-# paper's protocol (SPEC §4) keeps the first and turns the second off.
+# paper's protocol ([protocol §4](../docs/protocol.md)) keeps the first and turns the second off.
 
 # %%
 starts = [env.reset(seed=s)[1]["episode_frame_number"] for s in range(12)]
@@ -244,7 +246,7 @@ default_v5.close()
 # ### 1.6 Life loss: terminal for training, not for evaluation; FIRE after reset
 #
 # Pong has no lives (`info["lives"]` is 0), so a training episode is a whole game. Most games have
-# lives. DQN's trick, kept here (SPEC §4): in the **training** env a lost life ends the agent's
+# lives. DQN's trick, kept here ([protocol §4](../docs/protocol.md)): in the **training** env a lost life ends the agent's
 # episode (`terminated=True`, so the agent does not bootstrap across it) but not the game — the next
 # `reset()` takes one NOOP step and carries on with the remaining lives, and `info["game_over"]`
 # tells a real game end. The **evaluation** env plays full games. Games whose actions include FIRE
@@ -301,7 +303,7 @@ evaluation.close()
 # which can be viewed as constantly switching policies over a random network ensemble. This
 # contradicts the low-switching-cost constraint." (Sec. 3, footnote). ε-greedy is not used either: the deployed network acts **greedily on its
 # expected Q**, and exploration comes from a deterministic **count bonus** (Tang et al. 2017). What is
-# left (SPEC §3; App. B, the table of basic Rainbow hyper-parameters):
+# left ([protocol §3](../docs/protocol.md); App. B, the table of basic Rainbow hyper-parameters):
 #
 # | component | here | where |
 # |---|---|---|
@@ -315,7 +317,7 @@ evaluation.close()
 # The paper preset's values are read here, not typed in:
 
 # %%
-paper = lsrl_lab.make_config(GAME, "none", preset="paper", progress=False)
+paper = lsrl_lab.make_config(GAME, "none", preset="paper")
 a = paper.agent
 print(f"preset 'paper' for {GAME}: K = {paper.total_steps:,} agent steps, evaluation every {paper.eval_every:,} "
       f"over {paper.eval_episodes} full games")
@@ -337,8 +339,8 @@ print(f"  count bonus {a.bonus}/sqrt(n), SimHash k = {a.bonus_hash_dim}; rewards
 # replay) and push the stack from section 1.4 through the encoder one layer at a time:
 
 # %%
-smoke = lsrl_lab.make_config(GAME, "none", preset="smoke", progress=False)
-agent = experiment.build_agent(smoke, env)
+smoke = lsrl_lab.make_config(GAME, "none", preset="smoke")
+agent = lsrl_lab.runs.build_agent(smoke, env)
 x = torch.from_numpy(obs).unsqueeze(0)          # (1, 4, 84, 84) uint8, as the replay stores it
 h = x.float() / 255.0                            # NatureCNN.forward scales to [0, 1]
 print(f"{'input':<36} {tuple(h.shape)}")
@@ -404,7 +406,7 @@ for G, discount in ((1.0, 0.99 ** 3), (0.2, 0.0), (-12.0, 0.99 ** 3)):
 #
 # **PER's β** anneals linearly with the agent step: β_k = 0.4 + 0.6 · min(1, k / K) (`RainbowAgent.update`),
 # so at the end of a 3M-step run β = 1 and the updates are unbiased. (The released code's β never got
-# past ≈ 0.44 because of a horizon bug — SPEC §3; the library does not copy it.)
+# past ≈ 0.44 because of a horizon bug — [protocol §3](../docs/protocol.md); the library does not copy it.)
 
 # %%
 for k in (paper.agent.learning_starts, paper.total_steps // 2, paper.total_steps):
@@ -419,7 +421,7 @@ for k in (paper.agent.learning_starts, paper.total_steps // 2, paper.total_steps
 # game rewards 0, 0 and 30:
 
 # %%
-demo = experiment.build_agent(smoke, env)       # a fresh agent, so that its counts start at zero
+demo = lsrl_lab.runs.build_agent(smoke, env)       # a fresh agent, so that its counts start at zero
 for r in (0.0, 0.0, 30.0):
     demo.observe(obs, 0, r, frame, 0, False, False)
 print("stored rewards:", [round(float(r), 5) for r in demo.replay.rewards[:3]],
@@ -479,9 +481,9 @@ print(f"1M transitions: frames once ~ {per_entry * 1e6 / 1e9:.2f} GB; storing x 
 # plus one update per 4 steps after the 20K warm-up; the criteria add their checks.
 
 # %%
-timing = lsrl_lab.make_config(GAME, "none", preset="paper", replay_capacity=50_000, progress=False)
+timing = lsrl_lab.make_config(GAME, "none", preset="paper", replay_capacity=50_000)
 t_env = make_env(GAME)
-t_agent = experiment.build_agent(timing, t_env)
+t_agent = lsrl_lab.runs.build_agent(timing, t_env)
 t_stack = FrameStack(t_agent.stack, t_env.observation_space.shape, t_agent.frame_dtype)
 obs, h = t_stack.reset(t_env.reset(seed=0)[0]), 0
 for _ in range(3):                                # warm-up: the first forward passes are slower
@@ -515,8 +517,8 @@ def seconds(fn):
 
 
 states = t_agent.recent_states(512, 10_000, np.random.default_rng(0))
-policy_check_s = seconds(lambda: t_agent.policy_difference(states))
-feature_check_s = seconds(lambda: (t_agent.features("deployed", states), t_agent.features("online", states)))
+policy_check_s = seconds(lambda: policy_difference(t_agent, states))
+feature_check_s = seconds(lambda: feature_similarity(t_agent, states))
 per_step_rule_s = {}                              # visitation and info hash (and info solves) at every step
 for name in ("visitation", "info"):
     rule = lsrl_lab.make_config(GAME, name, preset="paper").make_criterion()
@@ -581,7 +583,7 @@ print(f"  evaluations ({paper.total_steps // paper.eval_every + 1} x {paper.eval
 # for the preset you chose:
 
 # %%
-configs = [lsrl_lab.make_config(GAME, c, preset=PRESET, seed=s, progress=not LSRL_SMOKE)
+configs = [lsrl_lab.make_config(GAME, c, preset=PRESET, seed=s)
            for c in CRITERIA for s in SEEDS]
 if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-03-"))
@@ -589,12 +591,12 @@ else:
     RUN_DIR = Path("..") / "runs" / "lessons-atari-paper"
 probe_cfg = next(c for c in configs if c.criterion == "none" and c.seed == SEEDS[0])
 others = [c for c in configs if c != probe_cfg]
-FIG2_FILE = RUN_DIR / f"fig2-{experiment.run_name(probe_cfg)}-every{FIG2_EVERY}-batch{FIG2_BATCH}.npz"
+FIG2_FILE = RUN_DIR / f"fig2-{lsrl_lab.runs.run_name(probe_cfg)}-every{FIG2_EVERY}-batch{FIG2_BATCH}.npz"
 
 
 def finished(cfg):
-    """The run already in RUN_DIR if it was made from exactly this config (progress bars aside), else None."""
-    return experiment.finished_run(cfg, RUN_DIR / experiment.run_name(cfg))
+    """The run already in RUN_DIR if it was made from exactly this config, else None."""
+    return lsrl_lab.runs.finished_run(cfg, RUN_DIR / lsrl_lab.runs.run_name(cfg))
 
 
 first = configs[0]
@@ -618,7 +620,7 @@ print(f"this notebook trains {len(to_train) + probe_needed} runs: about "
 # policy and the features. The probe draws its states from the criterion's own random generator and
 # only reads the networks, so the run is the None run — same switches, same evaluations (checked
 # once by comparing with a plain `train`; exercise 3 asks you to check it too) — and it is saved as
-# that run. The other runs go through `experiment.compare(..., resume=True)`, which loads a run
+# that run. The other runs go through `lsrl_lab.compare(..., resume=True)`, which loads a run
 # instead of training it when its folder already holds the same config. With `LSRL_SMOKE` unset the
 # folder is `runs/lessons-atari-paper/`, so a rerun reuses every finished run (and the Fig. 2 record
 # saved beside them).
@@ -628,14 +630,14 @@ start = time.perf_counter()
 if probe_needed:
     record = diagnostics.update_differences(probe_cfg, every=FIG2_EVERY, batch_size=FIG2_BATCH,
                                             recent=FIG2_RECENT)
-    experiment.save_run(record.run, RUN_DIR / experiment.run_name(probe_cfg))
+    lsrl_lab.runs.save_run(record.run, RUN_DIR / lsrl_lab.runs.run_name(probe_cfg))
     np.savez_compressed(FIG2_FILE, steps=record.steps, action_difference=record.action_difference,
                         feature_similarity=record.feature_similarity)
 else:
     with np.load(FIG2_FILE) as z:
         record = diagnostics.UpdateDifferences(z["steps"], z["action_difference"], z["feature_similarity"],
                                                run=finished(probe_cfg))
-rest = iter(experiment.compare(others, out_dir=RUN_DIR, jobs=JOBS, resume=True))   # resume: reuse finished runs
+rest = iter(lsrl_lab.compare(others, out_dir=RUN_DIR, jobs=JOBS, resume=True))   # resume: reuse finished runs
 results = [record.run if c == probe_cfg else next(rest) for c in configs]
 print(f"{len(to_train) + probe_needed} runs trained in {time.perf_counter() - start:.0f} s, "
       f"{len(configs) - len(to_train) - probe_needed} reused; run folders in {RUN_DIR}")
@@ -795,7 +797,7 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
 #   `--jobs` at a time, one process each, into `runs/benchmark-atari-paper/<run name>` (`--out` to
 #   change it).
 # * It **resumes**: a run whose folder already holds the same config is skipped
-#   (`experiment.compare(..., resume=True)`), so after an interruption you rerun the same command. A
+#   (`lsrl_lab.compare(..., resume=True)`), so after an interruption you rerun the same command. A
 #   run writes its folder only when it completes (atomically) and keeps no mid-run checkpoints, so an
 #   interrupted *run* leaves nothing and starts again from step 0 — up to a run's ~13 h lost.
 # * `--shard K/N` trains only every N-th run of the list, starting at the K-th: N machines sharing one
@@ -825,14 +827,12 @@ print(f"to finish in a week: about {machines} machines like it, e.g. machine k o
 print(f"  lsrl-lab benchmark --domain atari --preset paper --seeds 0 1 2 --jobs {at_once} "
       f"--shard k/{machines} --out /shared/atari-paper")
 BENCH_DIR = Path("..") / "runs" / "benchmark-atari-paper"       # the command's default --out
-every = [lsrl_lab.make_config(f"atari:{g}", c, preset="paper", seed=s)
-         for g in GAMES for c in lsrl_lab.criteria.available() for s in (0, 1, 2)]
-done = [c for c in every if experiment.finished_run(c, BENCH_DIR / experiment.run_name(c)) is not None]
-print(f"{len(done)} of {len(every)} runs finished in {BENCH_DIR}")
+plan = lsrl_lab.batch.plan_benchmark("atari", preset="paper", seeds=(0, 1, 2), out=BENCH_DIR)  # what the command plans
+print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finished in {BENCH_DIR}")
 
 # ### 5.3 Figs. 3 and 4 from the run folders
 #
-# Once runs exist, `experiment.load_runs(folder)` reads every complete run folder under a folder
+# Once runs exist, `lsrl_lab.runs.load_runs(folder)` reads every complete run folder under a folder
 # (sub-folders included), and three calls give the paper's Atari results — the ones the `benchmark`
 # command makes at its end:
 #
@@ -842,7 +842,7 @@ print(f"{len(done)} of {len(every)} runs finished in {BENCH_DIR}")
 #   `plots.atari_summary(results)` returns the numbers behind it.
 # * `plots.plot_grid(results, envs=[...])` — **Fig. 4**: for each chosen game, its reward curves above
 #   its switching-cost curves (the paper shows 8 representative games; default: every game).
-# * `experiment.summarize_domain(results)` and `format_domain_table` — **Table 1's Atari row**: RSI
+# * `lsrl_lab.results.summarize_domain(results)` and `format_domain_table` — **Table 1's Atari row**: RSI
 #   per game (Ĉ = that game's None cost), averaged over the games, with the mean and median
 #   human-normalised score of each criterion's R (lesson 06 explains the two RSI columns).
 #
@@ -853,8 +853,8 @@ print(f"{len(done)} of {len(every)} runs finished in {BENCH_DIR}")
 # and 800 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
 
 # %%
-source = BENCH_DIR if (not LSRL_SMOKE and len(done) == len(every)) else RUN_DIR
-loaded = experiment.load_runs(source)
+source = BENCH_DIR if (not LSRL_SMOKE and not plan.todo) else RUN_DIR
+loaded = lsrl_lab.runs.load_runs(source)
 print(f"{len(loaded)} run folders read from {source}")
 print("Pong's reference scores: HNS(-21) =", round(metrics.human_normalized_score("Pong", -21.0), 3),
       "| HNS(0) =", round(metrics.human_normalized_score("Pong", 0.0), 3),
@@ -869,7 +869,7 @@ fig = plots.plot_atari_summary(loaded, title=f"Fig. 3 layout, {n_games} game(s),
 plt.show()
 fig = plots.plot_grid(loaded, ncols=min(8, n_games), title=f"Fig. 4 layout, preset {loaded[0].config.preset!r}")
 plt.show()
-print(experiment.format_domain_table(experiment.summarize_domain(loaded)))
+print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loaded)))
 
 # %% [markdown]
 # What the paper reports from the full benchmark (Sec. 5.3, Fig. 3, Fig. 4, Table 1), to check a
@@ -914,6 +914,6 @@ print(experiment.format_domain_table(experiment.summarize_domain(loaded)))
 #    --out runs/atari-smoke` (12 runs; measured here one at a time: about 13 s per Pong run, 110 s per
 #    Breakout run). Interrupt it half-way with Ctrl-C and run it again: which runs does it skip? Open
 #    its `fig3_atari_mean.png`, `grid_atari.png` and `rsi_table.txt`, and compare them with section
-#    5.3's calls on `experiment.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
+#    5.3's calls on `lsrl_lab.runs.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
 #    run takes 8 times as long as a Pong one (hint: section 1.6, and what an untrained greedy policy
 #    does in the evaluation env after its first life loss).

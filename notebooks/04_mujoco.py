@@ -42,7 +42,7 @@
 # | `gaussian_kl`, `batch_similarity` | [`lsrl_lab/criteria/functional.py`](../lsrl_lab/criteria/functional.py) |
 # | the criteria: [`policy.py`](../lsrl_lab/criteria/policy.py), [`feature.py`](../lsrl_lab/criteria/feature.py), [`visitation.py`](../lsrl_lab/criteria/visitation.py), [`info.py`](../lsrl_lab/criteria/info.py) | [`lsrl_lab/criteria/`](../lsrl_lab/criteria/) |
 # | presets (App. B.3 for SAC), `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
-# | `train`, `compare`, `load_runs`, `summarize`, `format_table`, `run_name` | [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | `train`, `compare`, `load_runs`, `summarize`, `format_table`, `run_name` | [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 # | Algorithm 1 and the switch log | [`lsrl_lab/loop.py`](../lsrl_lab/loop.py) |
 # | Fig. 5: `plot_grid` | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
 # | RSI (Eq. 2), `rsi_table` | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
@@ -81,7 +81,6 @@ print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: preset {PRESET!r}, tasks {TASK
 import math
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -89,11 +88,11 @@ import numpy as np
 import torch
 
 import lsrl_lab
-from lsrl_lab import criteria, experiment, metrics, plots, widgets
+from lsrl_lab import criteria, metrics, plots, widgets
 from lsrl_lab.agents.sac import sac_target, tanh_gaussian_log_prob
 from lsrl_lab.criteria.functional import gaussian_kl
 from lsrl_lab.envs import MUJOCO_TASKS, make_env
-from lsrl_lab.loop import FrameStack
+from lsrl_lab.replay import FrameStack
 
 # %matplotlib inline
 torch.set_num_threads(1)
@@ -102,7 +101,7 @@ DEMO_ENV = f"mujoco:{DEMO_TASK}"
 # %% [markdown]
 # ## 1. The six tasks
 #
-# `make_env("mujoco:Hopper")` builds Gymnasium's `Hopper-v5` (the current versions, SPEC §4); the six
+# `make_env("mujoco:Hopper")` builds Gymnasium's `Hopper-v5` (the current versions, [protocol §4](../docs/protocol.md)); the six
 # names are `lsrl_lab.envs.MUJOCO_TASKS`. MuJoCo's own warnings are routed to Python warnings instead
 # of a `MUJOCO_LOG.TXT` in the working folder. Each task's observation is a vector of joint positions
 # and velocities (Ant and Humanoid add contact forces and more), its action a vector of joint torques
@@ -172,7 +171,7 @@ else:
 # SAC (Sec. 3; Haarnoja et al. 2018) learns twin critics Q₁, Q₂ and a stochastic actor π. The critics
 # minimise the soft Bellman error with the target y = r + γ (min Q̄(x', a') − α log π(a'|x')),
 # a' ~ π(·|x'), and the actor maximises E_{a~π}[Q(x, a) − α log π(a|x)]. In the low-switching-cost
-# setting (Alg. 1, SPEC §1) there are **two actors**:
+# setting (Alg. 1, [protocol §1](../docs/protocol.md)) there are **two actors**:
 #
 # * the **online** actor is the π inside both losses — it is trained, and it **never acts**;
 # * the **deployed** actor is the only one that acts: it collects every transition in the replay,
@@ -186,7 +185,7 @@ else:
 # paper preset, not typed in:
 
 # %%
-paper_cfg = lsrl_lab.make_config(DEMO_ENV, "none", preset="paper", progress=False)
+paper_cfg = lsrl_lab.make_config(DEMO_ENV, "none", preset="paper")
 sac = paper_cfg.agent
 print(f"preset 'paper' for {DEMO_ENV}: K = {paper_cfg.total_steps:,} env steps, evaluation every "
       f"{paper_cfg.eval_every:,} env steps over {paper_cfg.eval_episodes} episodes (deterministic deployed actor)")
@@ -211,12 +210,12 @@ print(f"None deploys after every update; with {U} updates every {U} env steps th
 # deployed, so the deployed actor is still the initial one.
 
 # %%
-demo_cfg = lsrl_lab.make_config(DEMO_ENV, "none", preset="smoke", seed=0, progress=False)
+demo_cfg = lsrl_lab.make_config(DEMO_ENV, "none", preset="smoke", seed=0)
 env = make_env(DEMO_ENV)
-agent = experiment.build_agent(demo_cfg, env)
+agent = lsrl_lab.runs.build_agent(demo_cfg, env)
 count = lambda net: sum(p.numel() for p in net.parameters())
 print(f"online actor {count(agent.online):,} parameters, deployed actor {count(agent.deployed):,}, "
-      f"critics 2 x {count(agent.q1):,} (+ 2 Polyak targets); obs {agent.obs_dim}-d, action {agent.action_vector_dim}-d")
+      f"critics 2 x {count(agent.q1):,} (+ 2 Polyak targets); obs {agent.obs_dim}-d, action {agent.action_dim}-d")
 
 stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
 obs, h = stacker.reset(env.reset(seed=0)[0]), 0
@@ -295,7 +294,7 @@ print("  stable form:  ", [round(v, 3) for v in (2 * (math.log(2) - u32 - torch.
 # ### 2.3 The policy criterion: a KL instead of a mismatch ratio (Sec. 4.2)
 #
 # "For continuous actions, we use KL-divergence to measure the policy differences" (Sec. 4.2). The
-# library's δ (SPEC §2) is KL(π_onl ‖ π_dep) of the two actors' pre-tanh Gaussians, averaged over a
+# library's δ ([protocol §2](../docs/protocol.md)) is KL(π_onl ‖ π_dep) of the two actors' pre-tanh Gaussians, averaged over a
 # batch B of recent states and over the action dimensions; switch when δ ≥ σ_p. For one dimension,
 # with p = N(μ_p, s_p²) and q = N(μ_q, s_q²):
 #
@@ -355,7 +354,7 @@ print(f"means 5 and 8 (s = 0.5): KL {kl_sat:.1f} nats, mean actions tanh(5) = {m
 # So a σ_p that suits one task, one phase of training or one action dimensionality says little about
 # another, and the paper's three candidates σ_p ∈ {0.5, 1.0, 1.5} ("the thresholds of KL", App. B.4)
 # share nothing with the mismatch ratios {0.25, 0.5} tried on GYMIC and Atari. The library's default
-# for MuJoCo is the largest, 1.5 nats (`CRITERION_DEFAULTS` in [`config.py`](../lsrl_lab/config.py)).
+# for MuJoCo is the largest, 1.5 nats (`Policy.defaults` in [`criteria/policy.py`](../lsrl_lab/criteria/policy.py)).
 #
 # ### 2.4 The feature criterion reads the actor (Sec. 4.3)
 #
@@ -373,7 +372,7 @@ feature_crit = criteria.make("feature", sigma_f=0.90)
 for c in (policy_crit, feature_crit):
     c.bind(agent, rng)
 states = agent.recent_states(64, 1_000, rng)
-f_onl = agent.features("online", states)
+f_onl = agent.outputs("online", states, "encoder")
 print(f"batch B: {tuple(states.shape)} (states, stack, observation); actor features f(x): {tuple(f_onl.shape)}")
 with torch.no_grad():
     per_dim = gaussian_kl(*agent.online(states), *agent.deployed(states))   # (B, d_a)
@@ -409,7 +408,7 @@ info_crit = criteria.make("info")
 for c in (visit_crit, info_crit):
     c.bind(agent, np.random.default_rng(1))
 print(f"visitation hashes [x; a]: SimHash({visit_crit.hash.input_dim} inputs -> {visit_crit.hash.hash_dim} bits)")
-print(f"info: psi = [phi(x) ({info_crit.hash_dim} signs), a ({agent.action_vector_dim} numbers)] -> "
+print(f"info: psi = [phi(x) ({info_crit.hash_dim} signs), a ({agent.action_dim} numbers)] -> "
       f"Lambda_h is {info_crit.dim} x {info_crit.dim}")
 for task in ("Swimmer", "Humanoid"):
     d_a = make_env(f"mujoco:{task}").action_space.shape[0]
@@ -428,7 +427,7 @@ print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pai
 # %% [markdown]
 # Almost every pair is new. A new pair has count 1, and 1 is a power of 2: visitation says "deploy" at
 # nearly every env step. The only thing that stops it costing one switch per env step is the
-# counting rule of Eq. 1 (SPEC §1): a deployment with no update since the last one changes nothing
+# counting rule of Eq. 1 ([protocol §1](../docs/protocol.md)): a deployment with no update since the last one changes nothing
 # and is not counted. So visitation should cost about what None costs — one switch per burst of
 # updates. (The hashed *states* repeat more often: Hopper starts every episode from nearly the same
 # pose, and random actions make it fall within a few dozen steps.)
@@ -442,7 +441,7 @@ print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pai
 
 # %%
 ENVS = [f"mujoco:{t}" for t in TASKS]
-configs = [lsrl_lab.make_config(e, c, preset=PRESET, seed=s, progress=False)
+configs = [lsrl_lab.make_config(e, c, preset=PRESET, seed=s)
            for e in ENVS for c in CRITERIA for s in SEEDS]
 first = configs[0]
 K, L = first.total_steps, first.agent.learning_starts
@@ -466,13 +465,13 @@ for c in configs[: len(CRITERIA) * len(SEEDS): len(SEEDS)]:
 SLICE_WARMUP = 200
 per_step_s, eval_step_s = {}, {}
 for task in TASKS:
-    cfg = lsrl_lab.make_config(f"mujoco:{task}", "none", preset="paper", seed=0, progress=False,
+    cfg = lsrl_lab.make_config(f"mujoco:{task}", "none", preset="paper", seed=0,
                                total_steps=SLICE_WARMUP + SLICE_STEPS, learning_starts=SLICE_WARMUP,
                                eval_every=SLICE_WARMUP + SLICE_STEPS, eval_episodes=1, replay_capacity=20_000)
     probe = lsrl_lab.train(cfg)
     per_step_s[task] = probe.wall_time / SLICE_STEPS        # s per env step with 50 updates per 50 env steps
     timing_env = make_env(cfg.env)
-    timing_agent = experiment.build_agent(cfg, timing_env)
+    timing_agent = lsrl_lab.runs.build_agent(cfg, timing_env)
     x = np.zeros(timing_agent.obs_shape, dtype=np.float32)
     start = time.perf_counter()
     for _ in range(500):
@@ -504,7 +503,7 @@ print(f"\nthe full benchmark, 6 tasks x 6 criteria x 3 seeds = 108 runs: about {
 # %% [markdown]
 # Now the runs this notebook will train. In smoke mode they go to a temporary folder. In full mode
 # they go to `runs/lessons-mujoco-paper/` (git-ignored): every run folder found there whose config is
-# exactly one of these (the progress-bar flag aside) is reused, and only the missing runs are trained
+# exactly one of these is reused, and only the missing runs are trained
 # — `compare` writes each run folder as soon as that run is complete, so an interrupted session loses
 # at most the runs in flight. The estimate assumes `JOBS` runs at a time get one core each.
 
@@ -513,8 +512,8 @@ if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-04-"))
 else:
     RUN_DIR = Path("..") / "runs" / "lessons-mujoco-paper"
-found = experiment.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
-reuse = [next((r for r in found if replace(r.config, progress=False) == c), None) for c in configs]
+found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
+reuse = [next((r for r in found if r.config == c), None) for c in configs]
 to_train = [c for c, r in zip(configs, reuse) if r is None]
 seconds = [((c.total_steps - c.agent.learning_starts) * per_step_s[c.env.partition(":")[2]]) for c in to_train]
 estimate = sum(seconds) / min(JOBS, max(len(to_train), 1))
@@ -526,7 +525,7 @@ print(f"{len(configs) - len(to_train)} of {len(configs)} runs already in {RUN_DI
 
 # %%
 start = time.perf_counter()
-trained = experiment.compare(to_train, out_dir=RUN_DIR, jobs=JOBS) if to_train else []
+trained = lsrl_lab.compare(to_train, out_dir=RUN_DIR, jobs=JOBS) if to_train else []
 fresh = iter(trained)
 results = [r if r is not None else next(fresh) for r in reuse]
 print(f"trained {len(trained)} runs in {time.perf_counter() - start:.0f} s; {len(results)} runs in {RUN_DIR}")
@@ -540,7 +539,7 @@ for r in results:
 #
 # Every run records the env step of each switch (`switch_steps`), whether it was forced, and the
 # statistic the criterion saw. Each criterion leaves its own signature, and each can be checked
-# against its rule (Alg. 2, SPEC §1–§2):
+# against its rule (Alg. 2, [protocol §1–§2](../docs/protocol.md)):
 
 # %%
 SHOW_ENV = DEMO_ENV if DEMO_ENV in ENVS else ENVS[0]
@@ -612,8 +611,8 @@ show("info", r, f"largest growth of the statistic since its reference: {np.max(r
 # so they are identical up to the first switch.
 
 # %%
-mech_default = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0, progress=False)
-mech_low = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0, progress=False, sigma_p=LOW_SIGMA_P,
+mech_default = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0)
+mech_low = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0, sigma_p=LOW_SIGMA_P,
                                 total_steps=LOW_SIGMA_P_STEPS)
 mech = [next((r for r in results if r.config == c), None) or lsrl_lab.train(c) for c in (mech_default, mech_low)]
 fig, ax = plt.subplots(figsize=(8, 3.6))
@@ -657,9 +656,9 @@ print(f"replaying sigma_p = {LOW_SIGMA_P} on the sigma_p = {mech_default.criteri
 # %%
 table = {}
 for e in ENVS:
-    rows = experiment.summarize([r for r in results if r.config.env == e])
+    rows = lsrl_lab.results.summarize([r for r in results if r.config.env == e])
     table[e.partition(":")[2]] = {row["criterion"]: row for row in rows}
-    print(f"{e}\n{experiment.format_table(rows)}\n")
+    print(f"{e}\n{lsrl_lab.results.format_table(rows)}\n")
 res = {t: {c: (row["reward"], row["cost"]) for c, row in rows.items()} for t, rows in table.items()}
 k_minus_l = {e.partition(":")[2]: float(c.total_steps - c.agent.learning_starts)
              for e in ENVS for c in configs if c.env == e and c.criterion == "none"}
@@ -679,7 +678,7 @@ for c in CRITERIA[1:]:
 # then allows at most two passing tasks, at ln Ĉ/C ≈ 5.8 each on average, and those alone would push
 # the no-log average (App. C.1) above 100 — the paper reports 10. The paper's numbers fit costs well
 # above one switch per 50 env steps, e.g. counting every deployment, changed or not (which also makes
-# None cost K and explains the Ĉ = K convention); the library follows Eq. 1 (SPEC §1). Lesson 06
+# None cost K and explains the Ĉ = K convention); the library follows Eq. 1 ([protocol §1](../docs/protocol.md)). Lesson 06
 # compares the conventions on full runs.
 #
 # ## 4. Fig. 5: reward and switching cost per task
@@ -771,8 +770,8 @@ if LSRL_SMOKE:
 # lsrl-lab run --env mujoco:Hopper --criterion info --preset paper --set statistic=det --out runs/mujoco-info-det
 # ```
 #
-# The second line is the authors' final MuJoCo variant of Info (log det(Λ_h + I) doubling, SPEC §2).
-# A run folder is named by env, criterion, preset and seed (`experiment.run_name`); a config that
+# The second line is the authors' final MuJoCo variant of Info (log det(Λ_h + I) doubling, [protocol §2](../docs/protocol.md)).
+# A run folder is named by env, criterion, preset and seed (`runs.run_name`); a config that
 # differs from its preset, like this variant, gets a short digest of its settings appended, so a
 # variant never replaces the default run even in the same `--out`.
 # `lsrl-lab compare` and `lsrl-lab run` both accept `--set name=value` for any config field
@@ -791,7 +790,7 @@ recorded = sorted({r.versions.get("mujoco", "not recorded") for r in results})
 print(f"installed mujoco {mujoco.__version__}; these runs recorded mujoco {', '.join(recorded)}")
 if any(v != mujoco.__version__ for v in recorded):
     print("WARNING: some reused runs come from another mujoco version; do not mix them in one figure")
-print("example run folder name:", experiment.run_name(results[0].config))
+print("example run folder name:", lsrl_lab.runs.run_name(results[0].config))
 
 # %% [markdown]
 # **Headless rendering.** To render frames (videos of the deployed actor, section 1's poses) on a
@@ -801,7 +800,7 @@ print("example run folder name:", experiment.run_name(results[0].config))
 # ## Exercises
 #
 # 1. **The KL by hand.** Extend section 2.3's check to two dimensions with different spreads, and show
-#    that `SACAgent.policy_difference` is the mean, not the sum, over dimensions. What σ_p would make a
+#    that `criteria.policy.policy_difference` is the mean, not the sum, over dimensions. What σ_p would make a
 #    mean-of-dimensions threshold of 1.5 equivalent on Humanoid (17 dimensions) if δ were a sum
 #    instead? Why does the mean make one σ_p more portable across tasks?
 # 2. **KL direction.** δ uses KL(π_onl ‖ π_dep). Compute KL(π_dep ‖ π_onl) for section 2.3's shrinking
@@ -817,7 +816,7 @@ print("example run folder name:", experiment.run_name(results[0].config))
 #    hashed [x; a] pairs remain, and how far below None does its cost fall? What does a hash coarse
 #    enough to repeat throw away?
 # 6. **Info's statistic.** Rerun info with `statistic="det"` and with `bucket=10` (the authors' code,
-#    SPEC §2). Which switches earlier, and why does log det(Λ_h + I) grow from the very first visit
+#    [protocol §2](../docs/protocol.md)). Which switches earlier, and why does log det(Λ_h + I) grow from the very first visit
 #    while λ_min(Λ_h) cannot grow before the ψ's span all 35 directions?
 # 7. **Cost on your machine.** Use section 3.1's numbers to decide how many seeds and tasks of the full
 #    benchmark you can afford in a week on your hardware, then launch that subset with section 5's

@@ -32,7 +32,7 @@
 #
 # | what | module |
 # |---|---|
-# | `compare`, `load_runs`, `summarize`, `format_table`, run folders | [`lsrl_lab/experiment.py`](../lsrl_lab/experiment.py) |
+# | `compare`, `load_runs`, `summarize`, `format_table`, run folders | [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 # | `rsi`, `rsi_table`, `sigma_sweep`, `welch_pvalues`, `last_fraction_mean`, `domain_average` | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
 # | presets and `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
 # | criterion labels (None, FIX_n, …) | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
@@ -66,36 +66,35 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import lsrl_lab
-from lsrl_lab import experiment, metrics, plots
+from lsrl_lab import metrics, plots
 
 # %matplotlib inline
 
 # %% [markdown]
 # ## 1. Run folders
 #
-# `experiment.compare` trains each config and writes one folder per run, atomically (built beside the
+# `lsrl_lab.compare` trains each config and writes one folder per run, atomically (built beside the
 # target and renamed into place only when complete, so an interrupted run leaves nothing
 # half-written). The smoke run trains into a temporary folder. The full run uses
 # `runs/lessons-gymic-paper/`, lesson 02's folder: if it already holds runs with exactly these
 # configs they are loaded instead of retrained.
 
 # %%
-configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s, progress=False)
+configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s)
            for c in CRITERIA for s in SEEDS]
 RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-06-")) if LSRL_SMOKE else Path("..") / "runs" / "lessons-gymic-paper"
-found = experiment.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
+found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
 if all(any(r.config == c for r in found) for c in configs):
     print(f"{len(configs)} runs with these configs are already in {RUN_DIR}: loading, not training")
 else:
-    probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0,
-                                                progress=False))
+    probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
     sps = probe.config.total_steps / probe.wall_time
     steps = sum(c.total_steps for c in configs)
     print(f"a smoke run just ran at {sps:.0f} env steps/s; {len(configs)} runs of {configs[0].total_steps} "
           f"env steps, {JOBS} at a time, should take about {steps / sps / JOBS / 60:.1f} min if {JOBS} cores are "
           "free (longer on a machine shared with other work; a smoke budget also pays process start-up)")
     start = time.perf_counter()
-    experiment.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
+    lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
     print(f"trained in {time.perf_counter() - start:.0f} s")
 
 # %% [markdown]
@@ -115,7 +114,7 @@ print("config.json holds the full config and the versions:", list(json.loads((on
 # object `train` returns), sorted by path. Everything below starts from these.
 
 # %%
-results = [r for r in experiment.load_runs(RUN_DIR) if any(r.config == c for c in configs)]
+results = [r for r in lsrl_lab.runs.load_runs(RUN_DIR) if any(r.config == c for c in configs)]
 assert len(results) == len(configs)
 print(f"{'run':<18} {'cost':>7} {'forced':>6} {'updates':>7} {'R (last 10%)':>12} {'evals':>5} {'wall s':>7}")
 for r in sorted(results, key=lambda r: (CRITERIA.index(r.config.criterion), r.config.seed)):
@@ -125,7 +124,7 @@ for r in sorted(results, key=lambda r: (CRITERIA.index(r.config.criterion), r.co
 
 # %% [markdown]
 # **R and C.** For each run, C is the final switching cost (Eq. 1) and R the mean evaluation return
-# over the last 10% of training, `metrics.last_fraction_mean` of the evaluation curve (SPEC §5):
+# over the last 10% of training, `metrics.last_fraction_mean` of the evaluation curve ([protocol §5](../docs/protocol.md)):
 # the evaluation points with env step > 0.9 K. Both are then averaged over seeds. By hand, for the
 # first run:
 
@@ -138,21 +137,21 @@ print(f"last 10% (step > {0.9 * r0.config.total_steps:.0f}): {values[late].tolis
       f" == last_fraction_mean {metrics.last_fraction_mean(steps, values, total_steps=r0.config.total_steps):.3f}")
 
 # %% [markdown]
-# Per criterion, `experiment.summarize` does the averaging and computes RSI; `format_table` prints
+# Per criterion, `results.summarize` does the averaging and computes RSI; `format_table` prints
 # it. Its two RSI columns are the subject of section 2.
 
 # %%
-rows = experiment.summarize(results)
-print(experiment.format_table(rows))
+rows = lsrl_lab.results.summarize(results)
+print(lsrl_lab.results.format_table(rows))
 row = {r["criterion"]: r for r in rows}
 table_input = {"gymic": {c: (row[c]["reward"], row[c]["cost"]) for c in CRITERIA}}   # {task: {criterion: (R, C)}}
 
 # %% [markdown]
-# ## 2. Which Ĉ? The two conventions of SPEC §1
+# ## 2. Which Ĉ? The two conventions of [protocol §1](../docs/protocol.md)
 #
 # Eq. 2 needs the reference cost Ĉ of unconstrained RL. The paper's footnote says it uses Ĉ "instead
 # of K since some RL algorithm may not update the policy every timestep" — but its tables do not all
-# use the same Ĉ (SPEC §1, from the authors' released code):
+# use the same Ĉ ([protocol §1](../docs/protocol.md), from the authors' released code):
 #
 # * **GYMIC and MuJoCo: Ĉ counted per env step** (K, after the warm-up);
 # * **Atari (the released Rainbow code): Ĉ counted per update**, i.e. the cost a None run actually has.
@@ -243,7 +242,7 @@ for c in CRITERIA[1:]:
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True)
 for ax, sw, name in ((axes[0], sweep, "Ĉ = measured None cost"), (axes[1], sweep_env, "Ĉ = K − warm-up")):
     for c in CRITERIA[1:]:
-        ax.plot(sigmas, [sw[c][s] for s in sigmas], "o-", ms=4, color=plots.COLORS[c], label=c)
+        ax.plot(sigmas, [sw[c][s] for s in sigmas], "o-", ms=4, color=lsrl_lab.criteria.get(c).color, label=c)
     ax.set(xlabel="σ_RSI", title=f"RSI vs σ_RSI, {name}")
     ax.grid(alpha=0.3)
 axes[0].set_ylabel("GYMIC RSI (this run)")
@@ -287,7 +286,7 @@ print(f"\nno-log: {best} scores {nolog[best]['average'] / max(nolog[worst]['aver
 # the paper's GYMIC no-log row spans 1 to 15152. Two more things to see: (i) in the no-log form an
 # un-improved criterion scores 1 (not 0) while one that fails the reward test scores 0, so the
 # paper's "Visitation 1" says Visitation *passed* the reward test and merely did not improve the cost
-# (`metrics.rsi`'s docstring works this out); (ii) the convention for Ĉ now multiplies every entry by
+# ([`docs/rsi.md`](../docs/rsi.md) works this out); (ii) the convention for Ĉ now multiplies every entry by
 # Ĉ_env/Ĉ_run instead of adding a constant.
 #
 # ## 5. Are the switching costs different? Welch t-tests (Sec. 5.3)

@@ -69,7 +69,7 @@ checks.check_fix(should_switch, cases=CASES)
 #    sim(B) = \frac{1}{|B|} \sum_{x \in B} sim(x). $$
 #
 # `f_dep` and `f_onl` are float32 **torch tensors** of shape (batch, feature_dim), one row per state,
-# exactly what `agent.features("deployed", states)` returns. One case the paper does not spell out:
+# exactly what `agent.outputs("deployed", states, "encoder")` returns. One case the paper does not spell out:
 # features are ReLU outputs, and a row can be all zeros (every unit off). Such a row has no direction,
 # so define its similarity as 0 against a non-zero row and 1 against another zero row (the two
 # networks then agree exactly). Return a Python float.

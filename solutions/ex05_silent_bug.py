@@ -45,7 +45,7 @@ from torch import nn
 from lsrl_lab import checks, loop, make_config
 from lsrl_lab.criteria import Criterion
 from lsrl_lab.envs import make_env
-from lsrl_lab.experiment import build_agent
+from lsrl_lab.runs import build_agent
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 
@@ -81,6 +81,7 @@ class ChangeWatcher(Criterion):
 
     def bind(self, agent, rng):
         super().bind(agent, rng)
+        self.agent = agent  # a measuring device looks past the criteria's read-only view, at the network itself
         self.inner.bind(agent, rng)
 
     def look(self):
@@ -101,7 +102,7 @@ class ChangeWatcher(Criterion):
 def short_run(deploy, total_steps: int = TOTAL_STEPS):
     """FIX_100 on GYMIC with the given deploy function: (switches logged, deployed-policy changes)."""
     config = make_config(env="gymic", criterion="fix", preset="smoke", n=100, learning_starts=200,
-                         total_steps=total_steps, eval_every=total_steps, eval_episodes=1, progress=False)
+                         total_steps=total_steps, eval_every=total_steps, eval_episodes=1)
     env, eval_env = make_env(config.env), make_env(config.env)
     agent = build_agent(config, env)
 

@@ -1,4 +1,4 @@
-"""Tests of the Atari envs (lsrl_lab/envs/atari.py; paper Sec. 5.1, App. B; SPEC §4).
+"""Tests of the Atari envs (lsrl_lab/envs/atari.py; paper Sec. 5.1, App. B; protocol §4).
 
 Observables used: the ALE's own counters (episode frame number, lives, settings read back) and the
 screens it renders; Breakout serves its ball only after FIRE, so under NOOPs a life is lost only if

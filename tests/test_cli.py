@@ -1,7 +1,6 @@
 """The `lsrl-lab` command line: one clear line for bad input, run folders and the comparison outputs."""
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -24,7 +23,7 @@ def test_exercises_are_up_to_date_via_the_cli(capsys, monkeypatch):
     (["run", "--criterion", "fix", "--set", "sigma_f=0.5"], "'sigma_f' is a parameter of criterion 'feature'"),
     (["run", "--criterion", "fix", "--env", "pong"], "unknown env 'pong' (did you mean 'atari:Pong'?)"),
     (["run", "--criterion", "fix", "--set", "oops"], "--set takes name=value"),
-    (["compare", "--criteria", "none,fix", "--jobs", "0", "--preset", "smoke"], "--jobs must be >= 1"),
+    (["compare", "--criteria", "none,fix", "--jobs", "0", "--preset", "smoke"], "jobs must be >= 1"),
 ])
 def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -36,14 +35,14 @@ def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatc
 
 def test_run_writes_a_complete_run_folder(tmp_path, capsys):
     assert main(["run", "--criterion", "fix", "--preset", "smoke", "--out", str(tmp_path),
-                 "--set", "total_steps=600", "learning_starts=200", "progress=false"]) == 0
+                 "--set", "total_steps=600", "learning_starts=200"]) == 0
     folder, = tmp_path.iterdir()
     assert folder.name.startswith("gymic-fix-smoke-seed0-")   # overrides: the settings' digest follows
     names = {p.name for p in folder.iterdir()}
     assert names == {"config.json", "eval_curve.csv", "episode_returns.csv", "switches.csv", "trace.npz",
                      "summary.json"}
     meta = json.loads((folder / "config.json").read_text())
-    assert meta["config"]["total_steps"] == 600 and meta["config"]["agent"]["learning_starts"] == 200
+    assert meta["config"]["run"]["total_steps"] == 600 and meta["config"]["agent"]["learning_starts"] == 200
     assert {"lsrl_lab", "torch", "gymnasium", "numpy", "git_commit"} <= set(meta["versions"])
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["switching_cost"] == 4  # FIX_100 after warm-up 200: env steps 300, 400, 500, 600
@@ -53,7 +52,7 @@ def test_run_writes_a_complete_run_folder(tmp_path, capsys):
 def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),
-                 "--set", "total_steps=800", "learning_starts=200", "progress=false"]) == 0
+                 "--set", "total_steps=800", "learning_starts=200"]) == 0
     printed = capsys.readouterr().out
     assert "criterion" in printed and "RSI" in printed
     rows = [line.split()[0] for line in printed.splitlines()[2:4]]
@@ -64,7 +63,7 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert len(names) == 2 and names[0].startswith("gymic-fix-smoke-seed0-") and names[1].startswith("gymic-none-smoke-seed0-")
     stamp = (out / names[0] / "summary.json").stat().st_mtime_ns
     argv = ["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),
-            "--set", "total_steps=800", "learning_starts=200", "progress=false", "--resume"]
+            "--set", "total_steps=800", "learning_starts=200", "--resume"]
     assert main(argv) == 0 and capsys.readouterr().out.splitlines()[2] == printed.splitlines()[2]
     assert (out / names[0] / "summary.json").stat().st_mtime_ns == stamp     # loaded, not retrained
 
@@ -74,8 +73,7 @@ def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkey
     out = tmp_path / "bench"
     argv = ["benchmark", "--domain", "mujoco", "--envs", "Hopper,Swimmer", "--criteria", "none,fix",
             "--seeds", "0", "--preset", "smoke", "--jobs", "1", "--out", str(out),
-            "--set", "total_steps=700", "learning_starts=200", "n=200", "eval_every=700", "eval_episodes=1",
-            "progress=false"]
+            "--set", "total_steps=700", "learning_starts=200", "n=200", "eval_every=700", "eval_episodes=1"]
     # shard 1/2 takes runs 1 and 3 of [Hopper none, Hopper fix, Swimmer none, Swimmer fix]
     assert main(argv + ["--shard", "1/2"]) == 0
     printed = capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""Tests of make_config: presets, overrides by field name, and the errors a mistake deserves (SPEC §2–3)."""
+"""Tests of make_config: presets, overrides by field name, and the errors a mistake deserves (protocol §2–3)."""
 
 import dataclasses
 
@@ -12,7 +12,7 @@ from lsrl_lab.errors import LsrlError
 
 def test_paper_defaults():
     cfg = make_config(env="gymic", criterion="feature", preset="paper")
-    assert cfg.total_steps == 100_000 and cfg.eval_every == 10_000  # measured plateau budget and cfg.eval_episodes == 100
+    assert (cfg.total_steps, cfg.eval_every, cfg.eval_episodes) == (100_000, 10_000, 100)  # measured plateau budget
     a = cfg.agent
     # App. B.1 table (GYMIC target update 1K)
     assert (a.lr, a.adam_eps, a.minibatch_size, a.gamma, a.multi_step) == (6.25e-5, 1.5e-4, 32, 0.99, 3)
@@ -20,7 +20,7 @@ def test_paper_defaults():
     assert (a.replay_period, a.learning_starts, a.target_update, a.grad_clip) == (4, 20_000, 1_000, 10.0)
     assert (a.replay_capacity, a.bonus, a.stack, a.hidden) == (1_000_000, 0.01, 4, 128)
     assert cfg.criterion_params == {"sigma_f": 0.97}  # GYMIC's threshold
-    assert make_config(criterion="policy").criterion_params == {"sigma_p": 0.5}
+    assert make_config(criterion="policy").make_criterion().sigma_p == 0.5
     assert make_config(criterion="none").criterion_params == {}
 
 
@@ -35,9 +35,9 @@ def test_smoke_preset_places_values_where_they_belong():
 
 
 def test_overrides_reach_run_agent_and_criterion_fields():
-    cfg = make_config(criterion="feature", preset="smoke", seed=3, total_steps=123, progress=False,
+    cfg = make_config(criterion="feature", preset="smoke", seed=3, total_steps=123,
                       lr=1e-3, learning_starts=7, sigma_f=0.9, check="periodic", force_interval=11)
-    assert cfg.seed == 3 and cfg.total_steps == 123 and cfg.progress is False   # run
+    assert cfg.seed == 3 and cfg.total_steps == 123 and cfg.run.total_steps == 123  # run
     assert cfg.agent.lr == 1e-3 and cfg.agent.learning_starts == 7                # agent
     assert cfg.criterion_params["sigma_f"] == 0.9                                 # criterion
     assert cfg.criterion_params["check"] == "periodic" and cfg.criterion_params["force_interval"] == 11
@@ -133,11 +133,11 @@ def test_config_validates_criterion_params_directly():
 
 
 def test_run_names_keep_differing_runs_apart():
-    from lsrl_lab.experiment import run_name
+    from lsrl_lab.runs import run_name
     base = make_config(env="atari:pong", criterion="feature", preset="smoke", seed=2)
     assert run_name(base) == "atari-Pong-feature-smoke-seed2"
-    assert run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, progress=False)) \
-        == "atari-Pong-feature-smoke-seed2"                      # the progress bar is not a setting
+    with pytest.raises(LsrlError, match="unknown config field 'progress'"):  # how a run executes is not a setting
+        make_config(env="atari:Pong", criterion="feature", preset="smoke", progress=False)
     a = run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, sigma_f=0.9))
     b = run_name(make_config(env="atari:Pong", criterion="feature", preset="smoke", seed=2, sigma_f=0.8))
     assert a.startswith("atari-Pong-feature-smoke-seed2-") and b.startswith("atari-Pong-feature-smoke-seed2-")

@@ -1,4 +1,4 @@
-"""Tests of the switching criteria (paper Sec. 4, Alg. 2; SPEC §2) with hand-worked values and fake agents."""
+"""Tests of the switching criteria (paper Sec. 4, Alg. 2; protocol §2) with hand-worked values and fake agents."""
 
 import math
 
@@ -35,10 +35,11 @@ def step(k, h=0, end=False, obs=None, action=0, updates=1):
 
 
 class FakeAgent:
-    """Just what the criteria read: a policy difference, features, recent states, and their call counts."""
+    """Just what the criteria read (interface.CriterionView): recent states and the networks' raw outputs,
+    with the policy outputs built so that a fraction `delta` of the greedy actions differ; call counts."""
 
-    discrete = True
-    action_vector_dim = 1
+    action_kind = "discrete"
+    action_dim = 1
     obs_dim = 4
 
     def __init__(self, delta=0.0, feat_dep=None, feat_onl=None):
@@ -52,11 +53,15 @@ class FakeAgent:
         self.last_request = (batch_size, recent)
         return torch.zeros(batch_size, 4)
 
-    def policy_difference(self, states):
-        return self.delta
-
-    def features(self, network, states, layer="encoder"):
-        return {"deployed": self.feat_dep, "online": self.feat_onl}[network]
+    def outputs(self, network, states, layer):
+        if layer != "policy":
+            return {"deployed": self.feat_dep, "online": self.feat_onl}[network]
+        q = torch.zeros(len(states), 2)
+        q[:, 0] = 1.0                                  # the deployed net's greedy action: 0 everywhere
+        if network == "online":
+            differ = round(self.delta * len(states))   # the online net's: 1 on the first delta * B states
+            q[:differ] = torch.tensor([0.0, 1.0])
+        return q
 
     def action_vector(self, action):
         return np.array([float(action)])
@@ -138,12 +143,11 @@ def test_doubled_min_eig_inclusive():
 
 
 def test_doubled_det_inclusive_at_exact_doubling():
-    """LIBRARY BUG (functional.doubled, "det" branch): det 4 -> 8 is an exact doubling and must count
-    (SPEC §2: log det rises by >= ln 2), but ln 8 - ln 4 rounds to 0.6931471805599452 < ln 2 =
-    0.6931471805599453, so the inclusive rule fails on exact doublings."""
+    """det 4 -> 8 is an exact doubling and must count (protocol §2: log det rises by >= ln 2), although
+    ln 8 - ln 4 rounds to 0.6931471805599452 < ln 2 = 0.6931471805599453: the rule's tolerance absorbs it."""
     assert doubled(math.log(3.0), math.log(1.0), "det")      # well past: fine
     assert not doubled(math.log(7.9), math.log(4.0), "det")
-    assert doubled(math.log(8.0), math.log(4.0), "det")      # exact doubling: FAILS today
+    assert doubled(math.log(8.0), math.log(4.0), "det")      # exact doubling
 
 
 # ===================================================================================== None / FIX
@@ -198,7 +202,7 @@ def test_visitation_counts_hashed_states():
 
 def test_visitation_continuous_hashes_state_and_action_jointly():
     agent = FakeAgent()
-    agent.discrete, agent.action_vector_dim = False, 2
+    agent.action_kind, agent.action_dim = "continuous", 2
     crit, _ = bound(Visitation(), agent)
     assert crit.hash.input_dim == 4 + 2
     # [x; a] and [2x; 2a] have the same signs of A [x; a]; [-x; -a] the opposite ones
@@ -309,13 +313,13 @@ def test_info_det_statistic():
 
 
 def test_info_det_exact_doubling_switches():
-    """LIBRARY BUG (criteria/functional.py `doubled`, det branch): lam = 1, psi = e1 twice gives
-    Lambda + I = diag(4, 2), det 8 = 2 x det(2 I): an exact doubling, which the inclusive rule must count."""
+    """lam = 1, psi = e1 twice gives Lambda + I = diag(4, 2), det 8 = 2 x det(2 I): an exact doubling,
+    which the inclusive rule must count despite ln 8 - ln 4 < ln 2 by one ulp."""
     c = info(statistic="det")
     assert not c.observe_psi(0, E1).switch   # det 6: 1.5
     d = c.observe_psi(0, E1)                 # det 8: 2.0
     assert d.statistic == pytest.approx(2.0)
-    assert d.switch                          # FAILS today: ln 8 - ln 4 < ln 2 by one ulp
+    assert d.switch
 
 
 def test_info_bucket_10_shares_matrices():
@@ -418,7 +422,7 @@ def test_policy_threshold_inclusive():
     crit, _ = bound(Policy(sigma_p=0.5, check_every=1), FakeAgent(delta=0.5))
     d = crit.decide(step(1))
     assert d.switch and d.statistic == 0.5
-    crit, _ = bound(Policy(sigma_p=0.5, check_every=1), FakeAgent(delta=0.4999))
+    crit, _ = bound(Policy(sigma_p=0.5, check_every=1, batch_size=10_000), FakeAgent(delta=0.4999))
     assert not crit.decide(step(1)).switch
 
 
@@ -436,7 +440,7 @@ def test_policy_sigma_p_above_one_rejected_for_discrete_agents():
     with pytest.raises(LsrlError, match="sigma_p"):
         bound(Policy(sigma_p=1.5))
     agent = FakeAgent()
-    agent.discrete = False
+    agent.action_kind = "continuous"
     bound(Policy(sigma_p=1.5), agent)  # a KL threshold for continuous actions is fine
 
 

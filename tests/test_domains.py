@@ -1,23 +1,16 @@
-"""Smoke runs on the two large domains (SPEC §3-4): deterministic Rainbow on Atari Pong and SAC on MuJoCo
-Hopper under every criterion, each switch log checked against the rule its criterion states; determinism;
-the Fig. 2 probe; presets, env names and the run record.
-
-Every expectation is derived from the run's own schedule (the env steps at which the agent learned)
-and the criterion's rule, the same way tests/test_loop.py checks GYMIC by hand.
+"""Smoke runs on the two large domains (protocol §3-4): deterministic Rainbow on Atari Pong and SAC on MuJoCo
+Hopper under every criterion, each switch log checked against the rule its criterion states
+(conftest.SWITCH_RULES); determinism; the Fig. 2 probe; presets, env names and the run record.
 """
 
 import sys
 
 import numpy as np
 import pytest
+from conftest import SWITCH_RULES, assert_same_run, expected_switches
 
 import lsrl_lab
-from lsrl_lab.criteria.functional import is_power_of
 from lsrl_lab.errors import LsrlError
-
-from test_loop import _assert_same_run, expected_switches
-
-CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 
 DOMAINS = {
     # env, the smoke preset's warm-up and budget, env steps at which the agent learns
@@ -27,7 +20,6 @@ DOMAINS = {
                    update_steps=np.arange(550, 2001, 50), updates_per_learn=50),
 }
 OVERRIDES = {
-    ("atari", "policy"): {},
     # SAC's KL threshold 1.5 nats is not reached within 2K steps; 0.05 shows both outcomes
     ("mujoco", "policy"): {"sigma_p": 0.05},
     ("mujoco", "feature"): {"sigma_f": 0.999},
@@ -36,7 +28,7 @@ OVERRIDES = {
 
 def _config(domain, criterion, seed=0, **extra):
     d = DOMAINS[domain]
-    return lsrl_lab.make_config(env=d["env"], criterion=criterion, preset="smoke", seed=seed, progress=False,
+    return lsrl_lab.make_config(env=d["env"], criterion=criterion, preset="smoke", seed=seed,
                                 **{**OVERRIDES.get((domain, criterion), {}), **extra})
 
 
@@ -47,7 +39,7 @@ def runs(tmp_path_factory):
     def get(domain, criterion, **extra):
         key = (domain, criterion, tuple(sorted(extra.items())))
         if key not in cache:
-            cache[key] = lsrl_lab.train(_config(domain, criterion, **extra))
+            cache[key] = lsrl_lab.train(_config(domain, criterion, **extra), progress=False)
         return cache[key]
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(tmp_path_factory.mktemp("cwd"))  # anything MuJoCo writes lands here, not in the checkout
@@ -59,57 +51,25 @@ def _expected(domain, candidates):
     return expected_switches(candidates, d["update_steps"], d["total"])
 
 
-def _episode_ends(r):
-    return set(r.episode_returns[:, 0].astype(int).tolist())
-
-
 @pytest.mark.parametrize("domain", DOMAINS)
-@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("criterion", SWITCH_RULES)
 def test_smoke_run_obeys_its_criterion(runs, domain, criterion):
     d = DOMAINS[domain]
     r = runs(domain, criterion)
-    s, updates = r.switch_steps, d["update_steps"]
-    assert r.updates == len(updates) * d["updates_per_learn"]
+    s = r.switch_steps
+    assert r.updates == len(d["update_steps"]) * d["updates_per_learn"]
     assert np.all(np.diff(s) > 0) and len(r.switch_forced) == len(r.switch_statistic) == len(s)
     assert len(s) == 0 or (s[0] > d["learning_starts"] and s[-1] <= d["total"])
     assert r.eval_curve[0, 0] == 0 and r.eval_curve[-1, 0] == d["total"]
-    trace = dict(zip(r.trace[:, 0].astype(int).tolist(), r.trace[:, 1].tolist()))
-    if criterion == "none":       # one switch per learning step: Rainbow per update, SAC per 50 updates
-        np.testing.assert_array_equal(s, updates)
-    elif criterion == "fix":
-        n = r.config.criterion_params["n"]
-        assert s.tolist() == _expected(domain, range(n, d["total"] + 1, n)) and len(s) > 0
-    elif criterion == "policy":
-        sigma = r.config.criterion_params["sigma_p"]
-        assert set(trace) and all(k % 32 == 0 for k in trace)     # periodic checks every 32 env steps
-        assert all(v >= 0 for v in trace.values())
-        if domain == "atari":
-            assert all(v <= 1 for v in trace.values())            # a mismatch ratio
-        assert s.tolist() == [k for k in trace if trace[k] >= sigma]
-        assert not r.switch_forced.any()
-    elif criterion == "feature":
-        sigma = r.config.criterion_params["sigma_f"]
-        force = r.config.criterion_params["force_interval"]
-        checked, forced = s[~r.switch_forced], s[r.switch_forced]
-        assert set(trace) <= _episode_ends(r)                     # reset-checking
-        assert set(checked.tolist()) == {k for k in trace if trace[k] <= sigma}
-        for k in forced:                                          # `force` steps without a reset before it
-            assert not _episode_ends(r) & set(range(k - force + 1, k + 1))
-        assert len(s) > 0
-        if domain == "atari":
-            assert len(forced) > 0                                # Pong's games outlast force_interval
-    elif criterion == "visitation":
-        assert list(trace) == list(range(1, d["total"] + 1))
-        powers = [k for k, c in trace.items() if is_power_of(int(c))]
-        assert s.tolist() == _expected(domain, powers) and len(s) > 0
-    elif criterion == "info":
-        assert list(trace) == list(range(1, d["total"] + 1))
-        assert s.tolist() == _expected(domain, [k for k, g in trace.items() if g >= 2.0])
-        assert np.all(r.switch_statistic >= 2.0)
+    SWITCH_RULES[criterion](r, d["update_steps"])
+
+
+def test_pong_games_outlast_the_force_interval(runs):
+    assert runs("atari", "feature").switch_forced.any()
 
 
 def test_sac_visitation_hashes_state_and_action_jointly(runs):
-    from lsrl_lab.experiment import build_agent
+    from lsrl_lab.runs import build_agent
     cfg = _config("mujoco", "visitation")
     env = lsrl_lab.envs.make_env(cfg.env)
     crit = cfg.make_criterion()
@@ -128,8 +88,8 @@ def test_sac_info_det_statistic(runs):
 @pytest.mark.parametrize("domain, criterion", [("atari", "policy"), ("mujoco", "feature")])
 def test_same_seed_same_run_other_seed_differs(runs, domain, criterion):
     first = runs(domain, criterion)
-    _assert_same_run(first, lsrl_lab.train(_config(domain, criterion)))
-    other = lsrl_lab.train(_config(domain, criterion, seed=1))
+    assert_same_run(first, lsrl_lab.train(_config(domain, criterion), progress=False))
+    other = lsrl_lab.train(_config(domain, criterion, seed=1), progress=False)
     assert not np.array_equal(first.trace, other.trace)
 
 
@@ -190,7 +150,7 @@ def test_sac_parameters_are_rejected_for_rainbow():
 def test_run_record_carries_the_mujoco_version(runs, tmp_path):
     from importlib import metadata
 
-    from lsrl_lab.experiment import load_run, run_name, save_run
+    from lsrl_lab.runs import load_run, run_name, save_run
     r = runs("mujoco", "none")
     assert r.versions["mujoco"] == metadata.version("mujoco")
     back = load_run(save_run(r, tmp_path / run_name(r.config)))

@@ -58,7 +58,7 @@ def test_exercises_are_up_to_date():
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
 def test_solution_notebook_twin_is_current(solution):
     assert course.notebook_is_current(solution), \
-        f"{solution.with_suffix('.ipynb').name} is stale: run course.sync_notebook('{solution}')"
+        f"{solution.with_suffix('.ipynb').name} is stale: run `jupytext --sync {solution}`"
 
 
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)

@@ -9,8 +9,8 @@ from gymnasium.utils.env_checker import check_env
 
 from lsrl_lab.envs.gymic import (
     FEATURE_MEAN,
-    FEATURE_STD,
     FEATURE_NAMES,
+    FEATURE_STD,
     IV_DOSE,
     MAX_STEPS,
     VASO_DOSE,
@@ -237,7 +237,7 @@ def test_treatment_effects_depend_on_state(seed):
 
 
 # --------------------------------------------------------------------------------------------------
-# Calibration (SPEC §4: a random policy averages about +13)
+# Calibration (protocol §4: a random policy averages about +13)
 # --------------------------------------------------------------------------------------------------
 
 def test_random_policy_calibration(random_returns):

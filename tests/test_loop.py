@@ -12,13 +12,15 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import assert_same_run, episode_ends, expected_switches
 
 import lsrl_lab
 from lsrl_lab.criteria.base import Criterion, Decision
 from lsrl_lab.criteria.functional import is_power_of
 from lsrl_lab.errors import LsrlError
-from lsrl_lab.experiment import load_run, load_runs, save_run
-from lsrl_lab.loop import FrameStack, SwitchLog, run
+from lsrl_lab.loop import SwitchLog, run
+from lsrl_lab.replay import FrameStack
+from lsrl_lab.runs import load_run, load_runs, save_run
 
 # ======================================================================== part 1: the loop by hand
 
@@ -182,7 +184,7 @@ SMOKE_OVERRIDES = {
 
 
 def smoke_config(criterion, seed=0):
-    return lsrl_lab.make_config(env="gymic", criterion=criterion, preset="smoke", seed=seed, progress=False,
+    return lsrl_lab.make_config(env="gymic", criterion=criterion, preset="smoke", seed=seed,
                                 **SMOKE_OVERRIDES[criterion])
 
 
@@ -192,25 +194,9 @@ def runs():
 
     def get(criterion):
         if criterion not in cache:
-            cache[criterion] = lsrl_lab.train(smoke_config(criterion))
+            cache[criterion] = lsrl_lab.train(smoke_config(criterion), progress=False)
         return cache[criterion]
     return get
-
-
-def expected_switches(candidate_steps, update_steps=UPDATE_STEPS, total=TOTAL):
-    """Alg. 1 with Eq. 1: a 'yes' is a switch only if an update happened since the last switch."""
-    updates, out, pending = set(np.asarray(update_steps).tolist()), [], False
-    candidates = set(int(k) for k in candidate_steps)
-    for k in range(1, total + 1):
-        pending |= k in updates
-        if k in candidates and pending:
-            out.append(k)
-            pending = False
-    return out
-
-
-def episode_ends(result):
-    return set(result.episode_returns[:, 0].astype(int).tolist())
 
 
 @pytest.mark.parametrize("criterion", ["none", "fix", "policy", "feature", "visitation", "info"])
@@ -224,7 +210,8 @@ def test_smoke_common_properties(runs, criterion):
     assert len(r.switch_forced) == len(r.switch_statistic) == len(s)
     np.testing.assert_array_equal(r.eval_curve[:, 0], [0, 1000, 2000])
     assert np.all(np.isin(r.episode_returns[:, 1], [-15.0, 15.0]))   # GYMIC: released or died
-    assert np.all(np.diff(r.trace[:, 0]) > 0) if len(r.trace) else True
+    adaptive = criterion not in ("none", "fix")
+    assert (len(r.trace) > 0) == adaptive and np.all(np.diff(r.trace[:, 0]) > 0)   # a trace iff adaptive
 
 
 def test_smoke_none_switches_once_per_update(runs):
@@ -282,7 +269,7 @@ def test_smoke_visitation_switches_at_powers_of_two(runs):
     np.testing.assert_array_equal(r.switch_statistic, [count_at[k] for k in r.switch_steps])
     # and exactly the power-of-two steps that had an update since the previous switch
     powers = [k for k, c in count_at.items() if is_power_of(c)]
-    assert r.switch_steps.tolist() == expected_switches(powers)
+    assert r.switch_steps.tolist() == expected_switches(powers, UPDATE_STEPS, TOTAL)
 
 
 def test_smoke_info_doubling(runs):
@@ -292,25 +279,16 @@ def test_smoke_info_doubling(runs):
     assert np.all(r.switch_statistic >= 2.0)                  # lambda_min at least doubled
     growth_at = dict(zip(r.trace[:, 0].astype(int), r.trace[:, 1]))
     assert all(growth_at[k] >= 2.0 for k in r.switch_steps)
-    assert r.switch_steps.tolist() == expected_switches([k for k, g in growth_at.items() if g >= 2.0])
+    assert r.switch_steps.tolist() == expected_switches([k for k, g in growth_at.items() if g >= 2.0], UPDATE_STEPS, TOTAL)
 
 
 # ================================================================================== determinism
 
 
-def _assert_same_run(a, b):
-    np.testing.assert_array_equal(a.switch_steps, b.switch_steps)
-    np.testing.assert_array_equal(a.switch_forced, b.switch_forced)
-    np.testing.assert_array_equal(a.switch_statistic, b.switch_statistic)
-    np.testing.assert_array_equal(a.eval_curve, b.eval_curve)
-    np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
-    np.testing.assert_array_equal(a.trace, b.trace)
-
-
 def test_same_seed_same_run_other_seed_differs(runs):
     first = runs("feature")
     again = lsrl_lab.train(smoke_config("feature"))
-    _assert_same_run(first, again)
+    assert_same_run(first, again)
     other = lsrl_lab.train(smoke_config("feature", seed=1))
     assert not (np.array_equal(first.episode_returns, other.episode_returns)
                 and np.array_equal(first.switch_steps, other.switch_steps))
@@ -327,7 +305,7 @@ def test_save_load_round_trip(runs, tmp_path):
                                         "summary.json", "switches.csv", "trace.npz"]
     back = load_run(path)
     assert back.config == r.config
-    _assert_same_run(r, back)                                 # nan statistics of forced switches too
+    assert_same_run(r, back)                                 # nan statistics of forced switches too
     assert back.updates == r.updates
     assert back.wall_time == pytest.approx(r.wall_time, abs=0.006)  # summary keeps 2 decimals
     assert back.versions == r.versions
@@ -335,7 +313,7 @@ def test_save_load_round_trip(runs, tmp_path):
     assert [x.config for x in load_runs(tmp_path)] == [r.config]
     # saving again over an existing folder replaces it
     save_run(r, path)
-    _assert_same_run(r, load_run(path))
+    assert_same_run(r, load_run(path))
 
 
 def test_load_run_missing_folder(tmp_path):
@@ -370,8 +348,8 @@ def test_corrupt_run_folder_gives_a_clear_error(runs, tmp_path, name, how):
 
 
 def test_truncated_trace_npz_gives_a_clear_error(runs, tmp_path):
-    """LIBRARY BUG (experiment.py load_run): a truncated trace.npz makes np.load raise
-    zipfile.BadZipFile, which is neither OSError nor ValueError, so it escapes the LsrlError wrapper."""
+    """A truncated trace.npz makes np.load raise zipfile.BadZipFile (neither OSError nor ValueError):
+    load_run must still turn it into the one clear error."""
     path = save_run(runs("feature"), tmp_path / "run")
     _corrupt(path, "trace.npz", "truncate")
     with pytest.raises(LsrlError, match="incomplete or corrupt"):

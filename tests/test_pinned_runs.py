@@ -47,7 +47,7 @@ def fingerprint(result) -> dict:
 
 def _train(case: str):
     spec = dict(CASES[case])
-    return lsrl_lab.train(lsrl_lab.make_config(preset="smoke", seed=0, progress=False, **spec))
+    return lsrl_lab.train(lsrl_lab.make_config(preset="smoke", seed=0, **spec), progress=False)
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -10,7 +10,7 @@ import pytest
 from lsrl_lab import make_config, plots
 from lsrl_lab.diagnostics import UpdateDifferences
 from lsrl_lab.errors import LsrlError
-from lsrl_lab.experiment import RunResult
+from lsrl_lab.runs import RunResult
 
 
 def _run(env, criterion, curve, switches, total=100, seed=0):
@@ -72,7 +72,7 @@ def test_figures_are_drawn(atari_runs, tmp_path):
 
 
 def test_domain_table_reports_hns_for_atari(atari_runs):
-    from lsrl_lab.experiment import format_domain_table, summarize_domain
+    from lsrl_lab.results import format_domain_table, summarize_domain
     rows = {r["criterion"]: r for r in summarize_domain(atari_runs)}
     # R = last 10% of the curve (the final evaluation): None at human on both games -> HNS 1;
     # Feature: Pong .5, Breakout 0 -> mean .25, median .25

@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from lsrl_lab.agents.rainbow import RainbowAgent, RainbowConfig, project_distribution
+from lsrl_lab.criteria.policy import policy_difference
 from lsrl_lab.errors import LsrlError
 
 # 5 atoms on [-2, 2]: z = [-2, -1, 0, 1, 2], dz = 1
@@ -175,7 +176,7 @@ def test_deploy_copies_and_the_deployed_net_alone_acts():
     assert [agent.act(s.numpy()) for s in states] == q_dep.tolist()
     agent.deploy()
     assert _same(_params(agent.deployed), _params(agent.online))
-    assert agent.policy_difference(states) == 0.0
+    assert policy_difference(agent, states) == 0.0
     snapshot = _params(agent.deployed)
     for k in range(13, 17):  # one more update at step 16
         obs = rng.standard_normal((4, 3)).astype(np.float32)
@@ -188,8 +189,8 @@ def test_deploy_copies_and_the_deployed_net_alone_acts():
 def test_features_and_action_vector():
     agent = _agent()
     states = torch.zeros(7, 4, 3)
-    assert agent.features("online", states).shape == (7, 16)
-    assert agent.features("deployed", states, layer="hidden").shape == (7, 32)
+    assert agent.outputs("online", states, "encoder").shape == (7, 16)
+    assert agent.outputs("deployed", states, "hidden").shape == (7, 32)
     np.testing.assert_array_equal(agent.action_vector(4), [4.0])
 
 
@@ -208,7 +209,7 @@ def test_nature_cnn_shapes_and_uint8_scaling():
     from lsrl_lab.agents.networks import NatureCNN
     torch.manual_seed(0)
     cnn = NatureCNN(4, (84, 84))
-    assert cnn.output_dim == 3136  # 64 channels x 7 x 7 (SPEC §2: the feature criterion's default layer)
+    assert cnn.output_dim == 3136  # 64 channels x 7 x 7 (protocol §2: the feature criterion's default layer)
     convs = [m for m in cnn.net if isinstance(m, torch.nn.Conv2d)]
     assert [(c.out_channels, c.kernel_size, c.stride) for c in convs] == [
         (32, (8, 8), (4, 4)), (64, (4, 4), (2, 2)), (64, (3, 3), (1, 1))]
@@ -236,6 +237,6 @@ def test_rainbow_on_atari_frames_learns_from_uint8_replay():
     assert agent.updates == 1 and not _same(before, _params(agent.online))
     states = agent.recent_states(16, 100, rng)
     assert states.dtype == torch.uint8  # the encoder converts; no float copy of 512 stacks up front
-    assert agent.features("online", states).shape == (16, 3136)
-    assert agent.features("online", states, layer="hidden").shape == (16, 1024)  # both 512-unit streams
-    assert 0.0 <= agent.policy_difference(states) <= 1.0
+    assert agent.outputs("online", states, "encoder").shape == (16, 3136)
+    assert agent.outputs("online", states, "hidden").shape == (16, 1024)  # both 512-unit streams
+    assert 0.0 <= policy_difference(agent, states) <= 1.0

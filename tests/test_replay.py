@@ -6,7 +6,7 @@ Every expected number below is worked out on paper in the comment next to it.
 import numpy as np
 import pytest
 
-from lsrl_lab.replay import PrioritizedReplay, SumTree, n_step_returns
+from lsrl_lab.replay import PrioritizedReplay, SumTree, UniformReplay, n_step_returns
 
 
 def _internal_nodes_consistent(tree: SumTree) -> bool:
@@ -380,8 +380,8 @@ def _check_ring(rb, log, capacity, stack, n, gamma):
 # ============================================================ priorities, IS weights, uniform, recent
 
 
-def _four_step_replay(**kw):
-    rb = PrioritizedReplay(20, (1,), np.float32, stack=2, multi_step=1, gamma=0.9, seed=0, **kw)
+def _four_step_replay(kind=PrioritizedReplay):
+    rb = kind(20, (1,), np.float32, stack=2, multi_step=1, gamma=0.9, seed=0)
     for h in range(4):
         rb.add([float(h)], h, 0.0, h)
     rb.end_episode([4.0], terminated=True)
@@ -413,8 +413,8 @@ def test_new_transitions_enter_at_max_priority():
     assert rb.max_priority == pytest.approx(4.0)
 
 
-def test_uniform_mode_draws_only_complete_transitions():
-    rb = _four_step_replay(prioritized=False)
+def test_uniform_replay_draws_only_complete_transitions():
+    rb = _four_step_replay(UniformReplay)
     rb.add([10.0], 0, 0.0, 0)  # pos 5: pending, not drawable yet
     seen = set()
     for _ in range(100):
@@ -444,9 +444,9 @@ def test_replay_capacity_too_small():
 
 
 def test_recent_states_never_returns_a_stack_broken_by_the_wrap():
-    """LIBRARY BUG (replay.py `recent_states`): once the ring is full, the oldest stack-1 entries rebuild
-    their stacks from positions that now hold the newest frames (the tree already zeroes them), but
-    recent_states still draws them when `recent` reaches that far back.
+    """Once the ring is full, the oldest stack-1 entries would rebuild their stacks from positions that
+    now hold the newest frames (the tree already zeroes them); recent_states must not draw them even
+    when `recent` reaches that far back.
 
     capacity 8, stack 2, one long episode with frames 1..20: the ring holds frames 13..20, the oldest
     (13, at pos 4) would stack on pos 3 = frame 20 -> [20, 13], which was never an observation.

@@ -17,8 +17,7 @@ and longer than the ring.
 import numpy as np
 import pytest
 
-from lsrl_lab.loop import FrameStack
-from lsrl_lab.replay import PrioritizedReplay
+from lsrl_lab.replay import FrameStack, PrioritizedReplay, UniformReplay
 
 STACK, N, GAMMA = 4, 3, 0.9
 NUM_ACTIONS = 6
@@ -136,8 +135,8 @@ def _simulate(frame_shape, capacity, episodes, seed, prioritized=True, repeats=3
     rng = np.random.default_rng(seed)
     plan = _plan(rng, episodes, capacity, repeats)
     env = _ScriptedEnv(plan, frame_shape, seed + 1)
-    rb = PrioritizedReplay(capacity, frame_shape, np.uint8, stack=STACK, multi_step=N, gamma=GAMMA,
-                           prioritized=prioritized, seed=seed + 2)
+    kind = PrioritizedReplay if prioritized else UniformReplay
+    rb = kind(capacity, frame_shape, np.uint8, stack=STACK, multi_step=N, gamma=GAMMA, seed=seed + 2)
     rec = _Record()
     stacker = FrameStack(STACK, frame_shape, np.uint8)
     for _ in plan:
@@ -224,7 +223,6 @@ def _check_ring(rb, rec, coverage):
             coverage["stack wraps the ring end"] += pos < STACK - 1 and e["h"] > pos
             coverage["after 3 wraps"] += W > 3 * cap
     # markers are never drawable; positions whose history was overwritten are never drawable
-    oldest = max(0, W - cap)
     for pos, g in enumerate(g_at.tolist()):
         e, t = rec.entries[g]
         if g not in rec.expected:
@@ -247,10 +245,12 @@ def _coverage():
 
 def _sample_and_learn(rb, rec, rng, coverage, batch_size=32):
     """The agent's update: a batch, checked against the record, then new priorities from 'TD errors'."""
-    b = rb.sample(batch_size, beta=0.5)
+    prioritized = isinstance(rb, PrioritizedReplay)
+    b = rb.sample(batch_size, beta=0.5) if prioritized else rb.sample(batch_size)
     _assert_batch_matches(rb, rec, b, len(rec.entries))
     assert np.all(np.isfinite(b.weights)) and np.all(b.weights > 0) and b.weights.max() == pytest.approx(1.0)
-    rb.update_priorities(b.idx, rng.random(batch_size) * 4)
+    if prioritized:
+        rb.update_priorities(b.idx, rng.random(batch_size) * 4)
     coverage["sampled"] += batch_size
 
 

@@ -11,6 +11,7 @@ import torch
 
 from lsrl_lab.agents.sac import SACAgent, SACConfig, sac_target, tanh_gaussian_log_prob
 from lsrl_lab.criteria.functional import gaussian_kl
+from lsrl_lab.criteria.policy import policy_difference
 from lsrl_lab.errors import LsrlError
 
 OBS_DIM, ACT_DIM = 3, 2
@@ -33,8 +34,7 @@ def small_config(**changes) -> SACConfig:
 
 
 def make_agent(seed=0, low=(-1.0, -1.0), high=(1.0, 1.0), **changes) -> SACAgent:
-    return SACAgent(small_config(**changes), (OBS_DIM,), np.array(low), np.array(high), total_steps=1000,
-                    seed=seed)
+    return SACAgent(small_config(**changes), (OBS_DIM,), np.array(low), np.array(high), seed=seed)
 
 
 def frame(rng):
@@ -87,7 +87,7 @@ def test_policy_difference_is_kl_online_to_deployed_averaged_over_dims():
     set_head(agent.deployed, mean=(-0.2, 0.0), log_std=(math.log(0.8), 0.0))
     states = torch.randn(5, 1, OBS_DIM)
     # dim 1: KL(p || q) = 0.3606286 (above); dim 2: identical N(0, 1), KL 0; mean over dims and states
-    assert agent.policy_difference(states) == pytest.approx(0.3606286 / 2, abs=1e-6)
+    assert policy_difference(agent, states) == pytest.approx(0.3606286 / 2, abs=1e-6)
 
 
 def test_policy_difference_zero_after_deploy_positive_after_learning():
@@ -97,11 +97,11 @@ def test_policy_difference_zero_after_deploy_positive_after_learning():
     assert agent.updates > 0
     states = agent.recent_states(64, 1000, rng)
     assert states.shape == (64, 1, OBS_DIM) and states.dtype == torch.float32
-    assert agent.policy_difference(states) > 0
+    assert policy_difference(agent, states) > 0
     agent.deploy()
-    assert agent.policy_difference(states) == 0.0
+    assert policy_difference(agent, states) == 0.0
     agent.learn(agent.replay.sample(16))
-    assert agent.policy_difference(states) > 0
+    assert policy_difference(agent, states) > 0
 
 
 # ============================================================ 2. the tanh-Gaussian log-density
@@ -341,23 +341,23 @@ def test_actions_stay_within_asymmetric_and_narrow_bounds(low, high):
 def test_features():
     agent = make_agent()
     states = torch.randn(7, 1, OBS_DIM)
-    f_dep, f_onl = agent.features("deployed", states), agent.features("online", states)
+    f_dep, f_onl = agent.outputs("deployed", states, "encoder"), agent.outputs("online", states, "encoder")
     assert f_dep.shape == f_onl.shape == (7, 32)
     assert torch.equal(f_dep, f_onl)
-    assert torch.equal(agent.features("online", states, layer="hidden"), f_onl)  # the same last hidden layer
+    assert torch.equal(agent.outputs("online", states, "hidden"), f_onl)  # the same last hidden layer
     with pytest.raises(ValueError, match="layer"):
-        agent.features("online", states, layer="conv")
+        agent.outputs("online", states, "conv")
     with pytest.raises(ValueError, match="network"):
-        agent.features("target", states)
+        agent.outputs("target", states, "encoder")
     one_step_replay(agent, 32, np.random.default_rng(13))
     agent.learn(agent.replay.sample(16))
-    assert not torch.equal(agent.features("online", states), agent.features("deployed", states))
+    assert not torch.equal(agent.outputs("online", states, "encoder"), agent.outputs("deployed", states, "encoder"))
 
 
 def test_features_at_paper_size():
-    agent = SACAgent(SACConfig(replay_capacity=100, learning_starts=0), (17,), -np.ones(6), np.ones(6), 10)
-    assert agent.features("deployed", torch.randn(4, 1, 17)).shape == (4, 256)
-    assert agent.obs_dim == 17 and agent.obs_shape == (1, 17) and agent.action_vector_dim == 6
+    agent = SACAgent(SACConfig(replay_capacity=100, learning_starts=0), (17,), -np.ones(6), np.ones(6))
+    assert agent.outputs("deployed", torch.randn(4, 1, 17), "encoder").shape == (4, 256)
+    assert agent.obs_dim == 17 and agent.obs_shape == (1, 17) and agent.action_dim == 6
 
 
 def test_action_vector():
@@ -440,7 +440,7 @@ def test_loop_runs_sac_under_every_criterion(criterion):
     params = {"fix": {"n": 20}, "policy": {"sigma_p": 0.0, "check_every": 10, "batch_size": 32},
               "feature": {"sigma_f": 1.0, "batch_size": 32}}.get(criterion, {})
     agent = SACAgent(small_config(learning_starts=50, update_every=10, gradient_steps=2), env.observation_space.shape,
-                     env.action_space.low, env.action_space.high, total_steps=150, seed=0)
+                     env.action_space.low, env.action_space.high, seed=0)
     out = run(agent, make(criterion, **params), env, eval_env, total_steps=150, eval_every=150, eval_episodes=1)
     assert out.updates == agent.updates == 10 * 2
     assert agent.env_steps == 150

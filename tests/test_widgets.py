@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 import lsrl_lab  # noqa: E402
 from lsrl_lab import widgets  # noqa: E402
 from lsrl_lab.errors import LsrlError  # noqa: E402
-from lsrl_lab.experiment import RunResult  # noqa: E402
+from lsrl_lab.runs import RunResult  # noqa: E402
 
 # Env steps are after the smoke preset's warm-up (400 env steps; updates at 404, 408, ...), so that
 # the fake runs below could have switched there.
@@ -23,7 +23,7 @@ POLICY_TRACE = np.array([[416, 0.25], [448, 0.50], [480, 0.75], [512, 0.40]])
 
 def fake_run(criterion="feature", trace=FEATURE_TRACE, switches=(420, 430, 450), **params):
     """A RunResult built by hand (no training): the explorer needs only config, trace and switches."""
-    config = lsrl_lab.make_config(env="gymic", criterion=criterion, preset="smoke", progress=False, **params)
+    config = lsrl_lab.make_config(env="gymic", criterion=criterion, preset="smoke", **params)
     n = len(switches)
     return RunResult(config=config, switch_steps=np.asarray(switches, dtype=np.int64),
                      switch_forced=np.zeros(n, dtype=bool), switch_statistic=np.full(n, np.nan),
@@ -152,9 +152,13 @@ def test_explorer_static_under_smoke(monkeypatch):
 
 
 def test_explorer_forced_interactive_without_a_kernel_never_crashes():
+    import importlib.util
     explorer = widgets.threshold_explorer(fake_run(sigma_f=0.97), interactive=True)
-    assert explorer.mode in ("interactive", "static")
-    assert explorer.figure is not None
+    has_widgets = importlib.util.find_spec("ipywidgets") is not None   # the dev extra has it
+    assert explorer.mode == ("interactive" if has_widgets else "static")
+    assert (explorer.widget is not None) == has_widgets
+    labels = [t.get_text() for t in explorer.figure.axes[0].get_legend().get_texts()]
+    assert any(t.startswith("0.97: 3 switches") for t in labels)     # drawn at the run's own threshold
 
 
 def test_explorer_on_an_empty_trace_and_a_visitation_run():

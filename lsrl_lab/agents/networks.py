@@ -1,9 +1,10 @@
 """Networks of the agents: encoders that expose their features, and the dueling C51 head (App. B.1).
 
-Encoders: a 2-layer MLP for GYMIC and the Nature CNN for Atari (SPEC §3). The feature criterion
-(Sec. 4.3, Eq. 4) reads f(x) from an encoder: the paper names the "final hidden layer of the
-Q-network"; the authors' code used the encoder output (Atari: the flattened 3136-d conv output). `features(x, layer)` offers both:
-`layer="encoder"` (default, the code's choice) and `layer="hidden"` (the dueling streams' hidden layer).
+Encoders: a 2-layer MLP for GYMIC and the Nature CNN for Atari (docs/protocol.md §3). The feature
+criterion (Sec. 4.3, Eq. 4) reads f(x) from an encoder: the paper names the "final hidden layer of the
+Q-network"; the authors' code used the encoder output (Atari: the flattened 3136-d conv output).
+`features(x, layer)` offers both: `layer="encoder"` (default, the code's choice) and `layer="hidden"`
+(the dueling streams' hidden layer).
 Taught in notebooks/01_low_switching_cost_rl, 02_gymic and 03_atari.
 """
 
@@ -13,8 +14,23 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-FEATURE_LAYERS = ("encoder", "hidden")
+from ..interface import FEATURE_LAYERS, NETWORKS
+
 ENCODERS = ("mlp", "nature_cnn")
+
+
+def mlp(input_dim: int, hidden: int, layers: int, output_dim: int | None = None) -> nn.Sequential:
+    """`layers` Linear + ReLU layers of `hidden` units, then an optional linear output layer."""
+    dims = [input_dim] + [hidden] * layers
+    body = [m for a, b in zip(dims, dims[1:]) for m in (nn.Linear(a, b), nn.ReLU())]
+    return nn.Sequential(*body, *([nn.Linear(hidden, output_dim)] if output_dim is not None else []))
+
+
+def pick_network(agent, network: str) -> nn.Module:
+    """agent.deployed or agent.online by name, for `outputs` (interface.CriterionView)."""
+    if network not in NETWORKS:
+        raise ValueError(f"unknown network {network!r}; choose one of {NETWORKS}")
+    return agent.deployed if network == "deployed" else agent.online
 
 
 class MLPEncoder(nn.Module):
@@ -22,8 +38,7 @@ class MLPEncoder(nn.Module):
 
     def __init__(self, input_dim: int, hidden: int = 128, layers: int = 2):
         super().__init__()
-        dims = [input_dim] + [hidden] * layers
-        self.net = nn.Sequential(*[m for a, b in zip(dims, dims[1:]) for m in (nn.Linear(a, b), nn.ReLU())])
+        self.net = mlp(input_dim, hidden, layers)
         self.output_dim = hidden
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -35,7 +50,7 @@ class NatureCNN(nn.Module):
     conv 32 8x8 stride 4 -> conv 64 4x4 stride 2 -> conv 64 3x3 stride 1, ReLUs, flattened to 3136.
 
     Frames arrive as uint8 in [0, 255] (the replay stores them so) and are scaled to [0, 1] here.
-    The flattened conv output is what the feature criterion reads by default (SPEC §2).
+    The flattened conv output is what the feature criterion reads by default (protocol §2).
     """
 
     def __init__(self, in_channels: int = 4, frame_shape=(84, 84)):

@@ -16,10 +16,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..errors import LsrlError
+from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
+from ..interface import POLICY_LAYER
 from ..replay import PrioritizedReplay
-from .networks import ENCODERS, DuelingC51, make_encoder
+from .networks import ENCODERS, DuelingC51, make_encoder, pick_network
 
 
 @dataclass(frozen=True)
@@ -76,18 +77,13 @@ class RainbowConfig:
     def __post_init__(self):
         for name in ("minibatch_size", "multi_step", "atoms", "replay_capacity", "replay_period",
                      "target_update", "hidden", "stream_hidden", "stack", "bonus_hash_dim"):
-            if getattr(self, name) < 1:
-                raise LsrlError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        if self.encoder not in ENCODERS:
-            raise LsrlError(f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
-        if self.learning_starts < 0:
-            raise LsrlError(f"learning_starts must be >= 0 env steps, got {self.learning_starts}")
-        if not self.v_min < self.v_max:
-            raise LsrlError(f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
-        if not 0 <= self.beta_start <= 1:
-            raise LsrlError(f"beta_start must lie in [0, 1], got {self.beta_start}")
-        if self.lr <= 0 or self.bonus < 0:
-            raise LsrlError("lr must be positive and bonus non-negative")
+            require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        require(self.encoder in ENCODERS, f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
+        require(is_count(self.learning_starts, 0),
+                f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
+        require(self.v_min < self.v_max, f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
+        require(0 <= self.beta_start <= 1, f"beta_start must lie in [0, 1], got {self.beta_start}")
+        require(self.lr > 0 and self.bonus >= 0, "lr must be positive and bonus non-negative")
 
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent updates: every replay_period steps after learning_starts."""
@@ -128,10 +124,11 @@ class RainbowAgent:
     """Online, target and deployed dueling-C51 networks, the replay and the count bonus.
 
     Only `deployed` acts (Alg. 1); `online` learns; `deploy()` copies online into deployed.
+    Implements `interface.Agent`.
     """
 
-    discrete = True
-    action_vector_dim = 1  # psi's action part is the scalar action index
+    action_kind = "discrete"
+    action_dim = 1  # psi's action part is the scalar action index
 
     def __init__(self, config: RainbowConfig, frame_shape, num_actions: int, total_steps: int,
                  seed: int = 0, frame_dtype=np.float32):
@@ -194,7 +191,7 @@ class RainbowAgent:
             return False
         if step % c.target_update == 0:
             self.target.load_state_dict(self.online.state_dict())
-        if step % c.replay_period != 0 or self.replay.tree.total <= 0:
+        if step % c.replay_period != 0 or not self.replay.ready:
             return False
         progress = min(1.0, step / self.total_steps)
         self.learn(self.replay.sample(c.minibatch_size, c.beta_start + (1 - c.beta_start) * progress))
@@ -228,24 +225,18 @@ class RainbowAgent:
         with torch.no_grad():  # one fused copy of all tensors: None deploys after every update
             torch._foreach_copy_(self._deployed_params, self._online_params)
 
-    # --- what the criteria read (Alg. 2) -------------------------------------------------------
+    # --- what the criteria read (Alg. 2; interface.CriterionView) -----------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
         return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng))
 
-    def policy_difference(self, states: torch.Tensor) -> float:
-        """delta of the policy criterion: the fraction of states whose greedy actions differ."""
-        from ..criteria.functional import action_mismatch
+    def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
+        """Expected Q per action (layer "policy"), or the features f(x) at "encoder" / "hidden"."""
+        net = pick_network(self, network)
         with torch.inference_mode():
-            q_dep = (self.deployed(states) * self.support).sum(-1)
-            q_onl = (self.online(states) * self.support).sum(-1)
-        return action_mismatch(q_dep.argmax(1), q_onl.argmax(1))
-
-    def features(self, network: str, states: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
-        """f_dep(x) or f_onl(x) (network = "deployed" / "online") at the chosen layer."""
-        net = {"deployed": self.deployed, "online": self.online}[network]
-        with torch.inference_mode():
+            if layer == POLICY_LAYER:
+                return (net(states) * self.support).sum(-1)
             return net.features(states, layer)
 
     def action_vector(self, action) -> np.ndarray:
-        """The action as it enters psi = [phi(x), a]: the scalar action index (SPEC §2)."""
+        """The action as it enters psi = [phi(x), a]: the scalar action index (protocol §2)."""
         return np.array([float(action)], dtype=np.float32)

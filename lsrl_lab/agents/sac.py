@@ -1,4 +1,4 @@
-"""Soft actor-critic with a fixed temperature for the MuJoCo tasks (Sec. 3, App. B, Table 'SAC'; SPEC §3).
+"""Soft actor-critic with a fixed temperature for the MuJoCo tasks (Sec. 3, App. B, Table 'SAC'; protocol §3).
 
 Twin Q networks with Polyak-averaged targets (tau = 0.005 after every gradient update), a tanh-squashed
 diagonal Gaussian actor, 2 x 256 ReLU MLPs everywhere, Adam lr 1e-3, fixed alpha = 0.2 (Humanoid 0.05),
@@ -34,9 +34,10 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..errors import LsrlError
-from ..replay import Batch, PrioritizedReplay
-from .networks import FEATURE_LAYERS, MLPEncoder
+from ..errors import is_count, require
+from ..interface import FEATURE_LAYERS, POLICY_LAYER
+from ..replay import Batch, UniformReplay
+from .networks import MLPEncoder, mlp, pick_network
 
 LOG2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -80,23 +81,17 @@ class SACConfig:
     def __post_init__(self):
         for name in ("minibatch_size", "replay_capacity", "update_every", "gradient_steps", "hidden",
                      "layers", "stack"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
-                raise LsrlError(f"{name} must be a positive integer, got {value!r}")
-        if not isinstance(self.learning_starts, (int, np.integer)) or self.learning_starts < 0:
-            raise LsrlError(f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
-        if self.replay_capacity <= self.stack + 1:
-            raise LsrlError(f"replay_capacity ({self.replay_capacity}) must exceed stack + 1 = {self.stack + 1}")
-        if not self.lr > 0:
-            raise LsrlError(f"lr must be positive, got {self.lr}")
-        if not self.alpha >= 0:
-            raise LsrlError(f"alpha (the temperature) must be >= 0, got {self.alpha}")
-        if not 0 <= self.gamma <= 1:
-            raise LsrlError(f"gamma must lie in [0, 1], got {self.gamma}")
-        if not 0 < self.tau <= 1:
-            raise LsrlError(f"tau must lie in (0, 1], got {self.tau}")
-        if not self.log_std_min < self.log_std_max:
-            raise LsrlError(f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
+            require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        require(is_count(self.learning_starts, 0),
+                f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
+        require(self.replay_capacity > self.stack + 1,
+                f"replay_capacity ({self.replay_capacity}) must exceed stack + 1 = {self.stack + 1}")
+        require(self.lr > 0, f"lr must be positive, got {self.lr}")
+        require(self.alpha >= 0, f"alpha (the temperature) must be >= 0, got {self.alpha}")
+        require(0 <= self.gamma <= 1, f"gamma must lie in [0, 1], got {self.gamma}")
+        require(0 < self.tau <= 1, f"tau must lie in (0, 1], got {self.tau}")
+        require(self.log_std_min < self.log_std_max,
+                f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
 
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent learns (a burst of gradient_steps updates each): every
@@ -157,13 +152,11 @@ class TanhGaussianActor(nn.Module):
         return mean, log_std.clamp(self.log_std_min, self.log_std_max)
 
     def linear_layers(self):
-        """[(weight, bias), ...] of the hidden layers then the head, or None if the encoder is not a plain
-        Linear/ReLU stack. `act` runs these with F.linear + relu: the same ops as `forward` without the
-        per-module call overhead (most of its ~55 us at batch 1), on the very tensors `deploy` writes."""
-        modules = list(self.encoder.net)
-        if len(modules) % 2 or [type(m) for m in modules] != [nn.Linear, nn.ReLU] * (len(modules) // 2):
-            return None
-        return [(m.weight, m.bias) for m in modules if isinstance(m, nn.Linear)] + [(self.head.weight, self.head.bias)]
+        """[(weight, bias), ...] of the hidden layers (Linear + ReLU pairs), then the head. `act` runs these
+        with F.linear + relu: the same ops as `forward` without the per-module call overhead (most of its
+        ~55 us at batch 1), on the very tensors `deploy` writes."""
+        hidden = [(m.weight, m.bias) for m in self.encoder.net if isinstance(m, nn.Linear)]
+        return hidden + [(self.head.weight, self.head.bias)]
 
     def features(self, x: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
         """f(x): the last hidden layer. "encoder" and "hidden" name the same layer for an MLP actor."""
@@ -174,9 +167,7 @@ class TanhGaussianActor(nn.Module):
 
 def q_network(input_dim: int, hidden: int, layers: int) -> nn.Sequential:
     """Q(x, a) on the concatenated [x; a]: layers x hidden ReLU units, then one linear output."""
-    dims = [input_dim] + [hidden] * layers
-    body = [m for a, b in zip(dims, dims[1:]) for m in (nn.Linear(a, b), nn.ReLU())]
-    return nn.Sequential(*body, nn.Linear(hidden, 1))
+    return mlp(input_dim, hidden, layers, output_dim=1)
 
 
 class SACAgent:
@@ -188,26 +179,24 @@ class SACAgent:
         config: the hyper-parameters.
         obs_shape: shape of one env observation (MuJoCo: (obs_dim,)).
         action_low, action_high: the env's Box bounds, (act_dim,) each (Humanoid: +-0.4).
-        total_steps: the run's env-step budget (kept for the loop; SAC anneals nothing).
         seed: seeds the network initialisation, the warm-up actions, the actor's sampling and the replay.
     """
 
-    discrete = False
+    action_kind = "continuous"
 
-    def __init__(self, config: SACConfig, obs_shape, action_low, action_high, total_steps: int, seed: int = 0):
+    def __init__(self, config: SACConfig, obs_shape, action_low, action_high, seed: int = 0):
         low = np.asarray(action_low, dtype=np.float64)
         high = np.asarray(action_high, dtype=np.float64)
-        if low.ndim != 1 or low.shape != high.shape or low.size == 0:
-            raise LsrlError(f"action bounds must be two equal 1-D arrays, got shapes {low.shape} and {high.shape}")
-        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)):
-            raise LsrlError(f"action bounds must be finite with low < high, got low={low}, high={high}")
+        require(low.ndim == 1 and low.shape == high.shape and low.size > 0,
+                f"action bounds must be two equal 1-D arrays, got shapes {low.shape} and {high.shape}")
+        require(bool(np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)),
+                f"action bounds must be finite with low < high, got low={low}, high={high}")
         self.config = config
-        self.total_steps = int(total_steps)
         self.stack = config.stack
         self.frame_dtype = np.float32
         self.obs_shape = (config.stack, *obs_shape)
         self.obs_dim = int(np.prod(self.obs_shape))
-        self.action_vector_dim = act_dim = int(low.size)
+        self.action_dim = act_dim = int(low.size)
         self.action_low, self.action_high = low.astype(np.float32), high.astype(np.float32)
         self._low_t, self._high_t = torch.from_numpy(self.action_low), torch.from_numpy(self.action_high)
         self._center = torch.from_numpy(((high + low) / 2).astype(np.float32))
@@ -234,17 +223,16 @@ class SACAgent:
 
         self.rng = rng  # warm-up actions
         self.generator = torch.Generator().manual_seed(int(rng.integers(2**62)))  # the actors' sampling
-        self.replay = PrioritizedReplay(
+        self.replay = UniformReplay(
             config.replay_capacity, tuple(obs_shape), np.float32, stack=config.stack, multi_step=1,
-            gamma=config.gamma, action_shape=(act_dim,), action_dtype=np.float32, prioritized=False,
-            seed=int(rng.integers(2**31)))
+            gamma=config.gamma, action_shape=(act_dim,), action_dtype=np.float32, seed=int(rng.integers(2**31)))
         self.updates = 0
         self.env_steps = 0
         self.last_losses: dict = {}
 
     def _actor(self) -> TanhGaussianActor:
         c = self.config
-        return TanhGaussianActor(self.obs_dim, self.action_vector_dim, c.hidden, c.layers, c.log_std_min,
+        return TanhGaussianActor(self.obs_dim, self.action_dim, c.hidden, c.layers, c.log_std_min,
                                  c.log_std_max)
 
     def _to_env(self, squashed: torch.Tensor) -> torch.Tensor:
@@ -263,13 +251,10 @@ class SACAgent:
             return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
         with torch.inference_mode():
             x = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)
-            if self._deployed_layers is None:
-                mean, log_std = self.deployed(x)
-            else:  # the same maths as self.deployed(x), minus nn.Module call overhead
-                *hidden, (w, b) = self._deployed_layers
-                for hw, hb in hidden:
-                    x = torch.relu(F.linear(x, hw, hb))
-                mean, log_std = F.linear(x, w, b).chunk(2, dim=-1)
+            *hidden, (w, b) = self._deployed_layers  # self.deployed(x) minus nn.Module call overhead
+            for hw, hb in hidden:
+                x = torch.relu(F.linear(x, hw, hb))
+            mean, log_std = F.linear(x, w, b).chunk(2, dim=-1)
             if not deterministic:
                 noise = torch.randn(mean.shape, generator=self.generator)
                 log_std = log_std.clamp(self.config.log_std_min, self.config.log_std_max)
@@ -293,7 +278,7 @@ class SACAgent:
         update, since the replay does not change within a burst, at one scan of the ring instead of 50.
         """
         c = self.config
-        if step <= c.learning_starts or step % c.update_every != 0 or self.replay.tree.total <= 0:
+        if step <= c.learning_starts or step % c.update_every != 0 or not self.replay.ready:
             return False
         b = c.minibatch_size
         big = self.replay.sample(c.gradient_steps * b)
@@ -315,7 +300,7 @@ class SACAgent:
         action = (torch.from_numpy(batch.action) - self._center) / self._half_range  # env units -> [-1, 1]
         reward = torch.from_numpy(batch.returns)
         discount = torch.from_numpy(batch.discount)
-        noise = torch.randn((2, len(reward), self.action_vector_dim), generator=self.generator)
+        noise = torch.randn((2, len(reward), self.action_dim), generator=self.generator)
 
         with torch.no_grad():  # a' ~ pi_onl(x') and the target twins
             mean, log_std = self.online(next_obs)
@@ -351,34 +336,25 @@ class SACAgent:
         with torch.no_grad():
             torch._foreach_copy_(self._deployed_params, self._online_params)
 
-    # --- what the criteria read (Alg. 2) ---------------------------------------------------------
+    # --- what the criteria read (Alg. 2; interface.CriterionView) -------------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
         return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()
 
-    def policy_difference(self, states: torch.Tensor) -> float:
-        """delta of the continuous policy criterion: KL(pi_onl || pi_dep) of the pre-tanh Gaussians,
-        averaged over the batch and the action dimensions (SPEC §2)."""
-        from ..criteria.functional import gaussian_kl
-        with torch.inference_mode():
-            mean_onl, log_std_onl = self.online(states)
-            mean_dep, log_std_dep = self.deployed(states)
-            return float(gaussian_kl(mean_onl, log_std_onl, mean_dep, log_std_dep).mean())
-
-    def features(self, network: str, states: torch.Tensor, layer: str = "encoder") -> torch.Tensor:
-        """f_dep(x) or f_onl(x) (network = "deployed" / "online"): the actor's last hidden layer, (B, hidden).
+    def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
+        """[mean; log_std] of the actor's pre-tanh Gaussian (layer "policy"), or its last hidden layer.
 
         The authors' SAC code read the actor's last hidden layer, and for an MLP actor that is also the
         paper's "final hidden layer", so layer="encoder" and layer="hidden" give the same features.
         """
-        nets = {"deployed": self.deployed, "online": self.online}
-        if network not in nets:
-            raise ValueError(f"unknown network {network!r}; choose 'deployed' or 'online'")
+        net = pick_network(self, network)
         with torch.inference_mode():
-            return nets[network].features(states, layer)
+            if layer == POLICY_LAYER:
+                return torch.cat(net(states), dim=-1)
+            return net.features(states, layer)
 
     def action_vector(self, action) -> np.ndarray:
         """The action as it enters psi = [phi(x), a] and the [x; a] hash: the env action, float32 (act_dim,)."""
         vector = np.asarray(action, dtype=np.float32).reshape(-1)
-        if vector.size != self.action_vector_dim:
-            raise ValueError(f"expected an action of {self.action_vector_dim} numbers, got {vector.size}")
+        if vector.size != self.action_dim:
+            raise ValueError(f"expected an action of {self.action_dim} numbers, got {vector.size}")
         return vector

@@ -1,8 +1,11 @@
-"""What every switching criterion sees and answers (paper Alg. 2, the J of Alg. 1; SPEC §2).
+"""What every switching criterion sees, answers and says about itself (paper Alg. 2; docs/protocol.md §2).
 
-A criterion is asked once per env step, after the online update (`decide`), with a `StepInfo`; it answers with a
-`Decision`. Adaptive criteria put the statistic they computed into the decision, and the loop keeps it
-as a trace, so a run can be replayed offline with other thresholds.
+A criterion is asked once per env step, after the online update (`decide`), with a `StepInfo`; it answers
+with a `Decision`. It reads the agent only through `interface.CriterionView`. Adaptive criteria put the
+statistic they computed into the decision, and the loop keeps it as a trace, so a run can be replayed
+offline with other thresholds. Each class also describes itself (its paper label, table order, colour,
+threshold rule and per-domain defaults), and the config, tables, figures and threshold explorer read
+those descriptions: a new criterion is one new module.
 """
 
 from __future__ import annotations
@@ -10,11 +13,12 @@ from __future__ import annotations
 import abc
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal, Mapping
 
 import numpy as np
 
-from ..errors import LsrlError
+from ..errors import is_count, require
+from ..interface import CriterionView
 
 
 @dataclass(frozen=True)
@@ -47,16 +51,48 @@ class Decision:
 NO_SWITCH = Decision(False)
 
 
+@dataclass(frozen=True)
+class Threshold:
+    """How an adaptive criterion's traced statistic fires: `statistic <= t` ("le") or `>= t` ("ge"), inclusive."""
+
+    rule: Literal["le", "ge"]
+    param: str | None = None
+    """The parameter holding t (e.g. "sigma_f"), or None when t is fixed."""
+    fixed: float | None = None
+    """t when it is not a parameter (info: the growth factor 2)."""
+
+    def value(self, params: Mapping[str, Any], defaults: Mapping[str, Any]) -> float:
+        """t for a run with these criterion parameters (its class defaults fill the gaps)."""
+        if self.param is None:
+            return float(self.fixed)
+        return float(params.get(self.param, defaults[self.param]))
+
+
 class Criterion(abc.ABC):
-    """Base class: subclasses are dataclasses whose fields are their parameters (SPEC §2 names)."""
+    """Base class: subclasses are dataclasses whose fields are their parameters (docs/protocol.md §2 names)."""
 
     name: ClassVar[str]
-    adaptive: ClassVar[bool] = False  # whether it computes a statistic worth tracing
+    """Registry name, as in the paper's rows: none, fix, policy, ..."""
+    label: ClassVar[str]
+    """The paper's label in tables and legends ("Feature")."""
+    order: ClassVar[float]
+    """Position in the paper's tables (None 0, FIX 1, ...); a new criterion picks any number."""
+    color: ClassVar[str | None] = None
+    """Line colour in the figures (None: matplotlib's next colour)."""
+    threshold: ClassVar[Threshold | None] = None
+    """How its traced statistic fires; None when no threshold can be replayed (the explorer skips it)."""
+    defaults: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
+    """Parameter values per domain ("gymic", "atari", "mujoco") where they differ from the field defaults."""
 
-    def bind(self, agent, rng: np.random.Generator) -> None:
-        """Attach to an agent before the run; draw any random projection from rng."""
-        self.agent = agent
+    def bind(self, view: CriterionView, rng: np.random.Generator) -> None:
+        """Attach to an agent's read-only view before the run; draw any random projection from rng."""
+        self.view = view
         self.rng = rng
+
+    @classmethod
+    def display_label(cls, params: Mapping[str, Any]) -> str:
+        """The label of a run with these parameters (FIX_n overrides it to show n)."""
+        return cls.label
 
     @abc.abstractmethod
     def decide(self, t: StepInfo) -> Decision:
@@ -69,17 +105,6 @@ class Criterion(abc.ABC):
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
-def require(ok: bool, message: str) -> None:
-    """Raise the one clear error a bad parameter deserves."""
-    if not ok:
-        raise LsrlError(message)
-
-
-def is_count(value, minimum: int = 1) -> bool:
-    """An integer (not a bool, not 2.5) of at least `minimum`: env steps, states, timesteps."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= minimum
-
-
 @dataclass
 class BatchCriterion(Criterion):
     """Shared schedule of the policy and feature criteria: a batch B of recent states, checked on a schedule.
@@ -89,7 +114,7 @@ class BatchCriterion(Criterion):
     ends, and a deployment is forced after `force_interval` env steps without a check (the paper's
     reset-checking, Sec. 4.3); with check="periodic" it is computed every `check_every` env steps.
     The feature criterion defaults to "reset" (the paper's recommendation), the policy criterion
-    overrides the default to "periodic" (every 32 env steps, SPEC §2).
+    overrides the default to "periodic" (every 32 env steps, protocol §2).
     """
 
     batch_size: int = 512
@@ -134,5 +159,5 @@ class BatchCriterion(Criterion):
         self._last_check = t.step
         if t.updates_since_deploy == 0:  # the two networks are identical: nothing to measure
             return NO_SWITCH
-        value = self.statistic(self.agent.recent_states(self.batch_size, self.recent, self.rng))
+        value = self.statistic(self.view.recent_states(self.batch_size, self.recent, self.rng))
         return Decision(self.triggered(value), statistic=value)

@@ -10,10 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..agents.networks import FEATURE_LAYERS
-from .base import BatchCriterion, require
+import torch
+
+from ..errors import require
+from ..interface import FEATURE_LAYERS, CriterionView
+from .base import BatchCriterion, Threshold
 from .functional import batch_similarity
 from .registry import register
+
+
+def feature_similarity(view: CriterionView, states: torch.Tensor, layer: str = "encoder") -> float:
+    """sim(B) of Eq. 4: the mean cosine similarity of f_dep(x) and f_onl(x) over the batch."""
+    return batch_similarity(view.outputs("deployed", states, layer), view.outputs("online", states, layer))
 
 
 @register
@@ -22,7 +30,11 @@ class Feature(BatchCriterion):
     """Cosine similarity of the two networks' features (GYMIC 0.97, Atari 0.98, MuJoCo 0.90)."""
 
     name = "feature"
-    adaptive = True
+    label = "Feature"
+    order = 3
+    color = "#d62728"
+    threshold = Threshold("le", "sigma_f")
+    defaults = {"gymic": {"sigma_f": 0.97}, "atari": {"sigma_f": 0.98}, "mujoco": {"sigma_f": 0.90}}
     sigma_f: float = 0.97
     """Similarity threshold in [0, 1]: deploy when sim(B) <= sigma_f."""
     layer: str = "encoder"
@@ -34,8 +46,7 @@ class Feature(BatchCriterion):
         require(self.layer in FEATURE_LAYERS, f"layer must be one of {FEATURE_LAYERS}, got {self.layer!r}")
 
     def statistic(self, states) -> float:
-        return batch_similarity(self.agent.features("deployed", states, self.layer),
-                                self.agent.features("online", states, self.layer))
+        return feature_similarity(self.view, states, self.layer)
 
     def triggered(self, value: float) -> bool:
         return value <= self.sigma_f

@@ -1,4 +1,4 @@
-"""The maths of the switching criteria as pure functions (paper Sec. 4, Alg. 2; SPEC §2).
+"""The maths of the switching criteria as pure functions (paper Sec. 4, Alg. 2; protocol §2).
 
 Tests and exercises call these directly; the criterion classes only decide when to call them.
 Taught in notebooks/01_low_switching_cost_rl (and 05_representation_theorem for the cosine similarity).
@@ -37,7 +37,7 @@ def batch_similarity(f_a, f_b) -> float:
 
 
 def gaussian_kl(mean_p, log_std_p, mean_q, log_std_q) -> torch.Tensor:
-    """KL(N(mean_p, std_p^2) || N(mean_q, std_q^2)) per dimension, for diagonal Gaussians (SPEC §2)."""
+    """KL(N(mean_p, std_p^2) || N(mean_q, std_q^2)) per dimension, for diagonal Gaussians (protocol §2)."""
     var_p, var_q = torch.exp(2 * log_std_p), torch.exp(2 * log_std_q)
     return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2 * var_q) - 0.5
 

@@ -1,4 +1,4 @@
-"""Information-matrix switching: deploy when lambda_min(Lambda_h) doubles (Sec. 4.4, Alg. 2; SPEC §2).
+"""Information-matrix switching: deploy when lambda_min(Lambda_h) doubles (Sec. 4.4, Alg. 2; protocol §2).
 
 Lambda_h = lambda I + sum psi psi^T over the visits at episode timestep h, psi(x, a) = [phi(x), a] with
 phi(x) = sign(A g(x)). The reference for h is its value at the previous switch. Lambda_h only changes
@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import is_count, require
 from ..hashing import SimHash
-from .base import Criterion, Decision, StepInfo, is_count, require
+from .base import Criterion, Decision, StepInfo, Threshold
 from .functional import NEAR_ZERO, doubled, log_det_plus_identity, min_eigenvalue
 from .registry import register
 
@@ -31,7 +32,10 @@ class Info(Criterion):
     """The statistic traced is the growth factor since the reference: value/ref (min_eig) or det ratio."""
 
     name = "info"
-    adaptive = True
+    label = "Info"
+    order = 5
+    color = "#9467bd"
+    threshold = Threshold("ge", fixed=2.0)  # the traced growth factor doubles
     lam: float = 1.0
     """lambda of the lambda I regulariser."""
     bucket: int = 1
@@ -52,10 +56,10 @@ class Info(Criterion):
                 f"statistic must be one of {', '.join(STATISTICS)}, got {self.statistic!r}")
         require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be an integer from 1 to 63, got {self.hash_dim!r}")
 
-    def bind(self, agent, rng) -> None:
-        super().bind(agent, rng)
-        self.hash = SimHash(agent.obs_dim, self.hash_dim, rng)
-        self.reset_matrices(self.hash_dim + agent.action_vector_dim)
+    def bind(self, view, rng) -> None:
+        super().bind(view, rng)
+        self.hash = SimHash(view.obs_dim, self.hash_dim, rng)
+        self.reset_matrices(self.hash_dim + view.action_dim)
 
     def reset_matrices(self, dim: int) -> None:
         """Start from Lambda_h = lambda I for every h (also used by the lessons without an agent)."""
@@ -70,7 +74,7 @@ class Info(Criterion):
 
     def psi(self, obs, action) -> np.ndarray:
         phi = self.hash.signs(obs) if self.signed else self.hash.project(obs)
-        return np.concatenate([phi, self.agent.action_vector(action)]).astype(np.float64)
+        return np.concatenate([phi, self.view.action_vector(action)]).astype(np.float64)
 
     def observe_psi(self, h: int, psi: np.ndarray) -> Decision:
         """Add psi psi^T to Lambda_h's bucket and apply the doubling rule against its lazy reference."""

@@ -14,6 +14,9 @@ class NoneCriterion(Criterion):
     """Deploy at every env step; the loop counts only steps after an update, so it costs one switch per update."""
 
     name = "none"
+    label = "None"
+    order = 0
+    color = "#444444"
 
     def decide(self, t: StepInfo) -> Decision:
         return Decision(True)

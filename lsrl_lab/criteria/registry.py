@@ -1,4 +1,7 @@
-"""The criterion registry: names as in the paper's rows, `make(name, **params)` (SPEC §2)."""
+"""The criterion registry: names as in the paper's rows, `make(name, **params)` (docs/protocol.md §2).
+
+The paper's order comes from each class's `order`, never from the order of import.
+"""
 
 from __future__ import annotations
 
@@ -7,22 +10,33 @@ import dataclasses
 from ..errors import LsrlError
 
 REGISTRY: dict[str, type] = {}
+DESCRIBED = ("name", "label", "order")  # what every criterion class must say about itself
 
 
 def register(cls):
-    """Class decorator: file a criterion under its `name`."""
+    """Class decorator: file a criterion under its `name` (a second class with the same name is refused)."""
+    missing = [a for a in DESCRIBED if not hasattr(cls, a)]
+    if missing:
+        raise LsrlError(f"criterion class {cls.__name__} must define {', '.join(missing)}")
+    if REGISTRY.get(cls.name, cls) is not cls:
+        raise LsrlError(f"a criterion named {cls.name!r} is registered already ({REGISTRY[cls.name].__name__})")
     REGISTRY[cls.name] = cls
     return cls
 
 
+def unregister(name: str) -> None:
+    """Remove a criterion (a user's experiment, a test's toy); unknown names are ignored."""
+    REGISTRY.pop(name, None)
+
+
 def available() -> list[str]:
-    """The registered criterion names, in the paper's order."""
-    return list(REGISTRY)
+    """The registered criterion names, in the paper's order (then any others, by their `order`)."""
+    return sorted(REGISTRY, key=lambda n: (REGISTRY[n].order, n))
 
 
 def get(name: str) -> type:
     if name not in REGISTRY:
-        raise LsrlError(f"unknown criterion {name!r}; choose one of {', '.join(REGISTRY)}")
+        raise LsrlError(f"unknown criterion {name!r}; choose one of {', '.join(available())}")
     return REGISTRY[name]
 
 
@@ -31,8 +45,13 @@ def parameters(name: str) -> dict:
     return {f.name: f.default for f in dataclasses.fields(get(name))}
 
 
+def label(name: str, params: dict | None = None) -> str:
+    """The paper's label of a criterion with these parameters: None, FIX_1000, Policy, Feature, ..."""
+    return get(name).display_label(params or {})
+
+
 def make(name: str, **params):
-    """Build criterion `name` with parameters by their SPEC names, e.g. make("feature", sigma_f=0.97)."""
+    """Build criterion `name` with parameters by their names, e.g. make("feature", sigma_f=0.97)."""
     cls = get(name)
     valid = parameters(name)
     unknown = sorted(set(params) - set(valid))

@@ -10,8 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
-from .base import Criterion, Decision, StepInfo, is_count, require
+from .base import Criterion, Decision, StepInfo
 from .functional import is_power_of
 from .registry import register
 
@@ -22,7 +23,9 @@ class Visitation(Criterion):
     """Counts hashed state-action pairs; the count after incrementing is the statistic."""
 
     name = "visitation"
-    adaptive = True
+    label = "Visitation"
+    order = 4
+    color = "#2ca02c"
     hash_dim: int = 32
     """k, bits of the SimHash of the state."""
     eta: int = 2
@@ -32,14 +35,14 @@ class Visitation(Criterion):
         require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
         require(is_count(self.eta, 2), f"eta must be an integer >= 2, got {self.eta}")
 
-    def bind(self, agent, rng) -> None:
-        super().bind(agent, rng)
-        joint = 0 if agent.discrete else agent.action_vector_dim
-        self.hash = SimHash(agent.obs_dim + joint, self.hash_dim, rng)
+    def bind(self, view, rng) -> None:
+        super().bind(view, rng)
+        self.joint = view.action_kind == "continuous"
+        self.hash = SimHash(view.obs_dim + (view.action_dim if self.joint else 0), self.hash_dim, rng)
         self.counts = CountTable()
 
     def key(self, obs, action):
-        if self.agent.discrete:
+        if not self.joint:
             return self.hash.key(obs), int(action)
         return self.hash.key(np.concatenate([np.ravel(obs), np.ravel(action)]))
 

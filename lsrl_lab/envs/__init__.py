@@ -1,4 +1,4 @@
-"""Environments of the benchmark and `make_env` (paper Sec. 5; SPEC §4).
+"""Environments of the benchmark and `make_env` (paper Sec. 5; protocol §4).
 
 Names: "gymic" (the synthetic sepsis simulator), "atari:<Game>" for the 56 ALE games in ALE's
 CamelCase spelling ("atari:Pong", "atari:MontezumaRevenge"), and "mujoco:<Task>" for Swimmer,
@@ -10,32 +10,26 @@ Importing lsrl_lab registers `gymnasium.make("lsrl_lab/GYMIC-v0")`.
 
 from __future__ import annotations
 
-import difflib
-
 import gymnasium
 
 from ..errors import LsrlError
+from ..names import close_matches, name_key
 
 GYMIC_ID = "lsrl_lab/GYMIC-v0"
 if GYMIC_ID not in gymnasium.registry:
     gymnasium.register(id=GYMIC_ID, entry_point="lsrl_lab.envs.gymic:GymicEnv")
 
-DOMAINS = ("gymic", "atari", "mujoco")
 MUJOCO_TASKS = ("Swimmer", "HalfCheetah", "Ant", "Walker2d", "Hopper", "Humanoid")
 MUJOCO_INSTALL = 'pip install "lsrl_lab[mujoco]"'
 
 
-def _choices(options, given) -> str:
-    close = difflib.get_close_matches(given, options, n=3, cutoff=0.5)
-    return f" (did you mean {', '.join(close)}?)" if close else ""
-
-
 def _mujoco_task(task: str) -> str:
-    by_key = {t.lower(): t for t in MUJOCO_TASKS}
-    key = task.strip().lower().replace("_", "").replace("-v5", "")
+    by_key = {name_key(t): t for t in MUJOCO_TASKS}
+    key = name_key(task.strip().removesuffix("-v5"))
     if key not in by_key:
-        raise LsrlError(f"unknown MuJoCo task {task!r}{_choices(MUJOCO_TASKS, task)}; "
-                        f"choose one of: {', '.join(MUJOCO_TASKS)}")
+        close = close_matches(task, MUJOCO_TASKS)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise LsrlError(f"unknown MuJoCo task {task!r}{hint}; choose one of: {', '.join(MUJOCO_TASKS)}")
     return by_key[key]
 
 
@@ -70,12 +64,6 @@ def canonical_env(name: str) -> str:
 def domain_of(name: str) -> str:
     """The domain ("gymic", "atari" or "mujoco") an env name belongs to; presets are per domain."""
     return canonical_env(name).partition(":")[0]
-
-
-def task_of(name: str) -> str:
-    """The game or task part of an env name ("Pong" for "atari:Pong"; "gymic" for GYMIC)."""
-    domain, _, rest = canonical_env(name).partition(":")
-    return rest or domain
 
 
 def _gymic(_task, evaluation):

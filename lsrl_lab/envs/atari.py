@@ -1,60 +1,19 @@
-"""Atari 2600 games through ale-py + Gymnasium with the paper's preprocessing (Sec. 5.1-5.2, App. B; SPEC §4).
+"""Atari 2600 games through ale-py + Gymnasium with the paper's preprocessing (Sec. 5.1-5.2, App. B; protocol §4).
 
-The paper trains Rainbow on 56 Atari games (Sec. 5.1; the 57 of ``data/atari_human_random.csv``
-minus surround, which atari-py did not support, footnote in Sec. 1) and scores them by the human
-normalised score (Sec. 5.2). App. B.1 names the games; App. B.2's table "Additional hyper-parameters
-for experiments in Atari games" gives the preprocessing: grey-scale 84×84 observations, 4 stacked
-frames, each action repeated 4 times, at most 108K frames per episode. SPEC §4 fills in the rest of
-the DQN/Rainbow protocol. ``make_atari(game)`` builds it as
-
-1. ``ALE/<Game>-v5`` with ``frameskip=1`` (the repeat is done below), ``repeat_action_probability=0``
-   (no sticky actions; v5 defaults to 0.25), the minimal action set and
-   ``max_num_frames_per_episode=108_000``: the ALE itself truncates a game at 108K frames
-   (27K agent steps). The registered v5 envs carry no ``TimeLimit``; the ``OrderEnforcing`` and
-   ``PassiveEnvChecker`` wrappers of ``gymnasium.make`` are left off (this is stepped millions of times).
-2. ``gymnasium.wrappers.AtariPreprocessing``: 1 to 30 no-op frames at reset (count drawn from the
-   env's seeded RNG), action repeat 4 with the max over the grey screens of the last 2 frames, resize
-   to 84×84 (OpenCV, ``INTER_AREA``), uint8. Life loss is not handled there.
-3. :class:`LifeLossAndFireReset` (below): life loss ends a training episode, FIRE after every reset.
-
-Observations are single ``(84, 84)`` uint8 frames: the loop stacks 4 of them (``lsrl_lab.loop``).
-Rewards are the game's own; the agent clips them to [-1, 1] (App. B.2, the basic Rainbow table).
-
-Episodes, life loss and ``info["game_over"]``
----------------------------------------------
-* Training env (``evaluation=False``): losing a life returns ``terminated=True`` with
-  ``info["game_over"] = False``. The next ``reset()`` (without a seed) does *not* restart the game:
-  as in baselines' ``EpisodicLifeEnv`` it takes one no-op agent step (4 frames) and carries on with
-  the remaining lives, so a training "episode" is one life. Only a real end of the game -- the ALE's
-  game over (``terminated``) or the 108K-frame cap (``truncated``) -- sets ``info["game_over"] = True``,
-  and only then does ``reset()`` start a new game (with no-op starts). The 108K frames count from the
-  start of the game, across its lives. ``reset(seed=...)`` always starts a new game.
-* Evaluation env (``evaluation=True``): a life loss is not terminal; an episode is a full game.
-* FIRE: in games whose action meanings include "FIRE" (49 of the 56; it is always action 1) every
-  reset -- new game or after a life loss, training or evaluation -- presses FIRE (action 1) and then
-  action 2, one agent step each, exactly as baselines' ``FireResetEnv`` (kept for comparability with
-  the DQN-lineage code; should a press end the game, a new game starts there). Without it Breakout
-  never serves its ball. The rewards of these steps and of the no-op step are dropped. Evaluation
-  games get FIRE only at reset: after a life loss the agent has to press FIRE itself (as with
-  baselines' FireResetEnv without EpisodicLifeEnv).
-* ``info`` is the ALE's (``"lives"``, ``"episode_frame_number"``, ``"frame_number"``) plus
-  ``"game_over"`` on every step and ``"new_game"`` on every reset (False after a life loss).
-* Seeding: ``reset(seed=s)`` seeds both the ALE and the no-op RNG, so the same seed and actions give
-  identical frames; later unseeded resets continue that RNG.
-* The frame of the step that ends a game mid-repeat may be stale (AtariPreprocessing stops the repeat
-  at the end); it is never bootstrapped from.
-
-Install the extra with ``pip install "lsrl_lab[atari]"`` (ale-py with its ROMs, and OpenCV's headless
-build, which AtariPreprocessing needs for resizing).
+The 56 games of the paper (`GAMES`, ALE's spelling). `make_atari(game)` builds ALE/<Game>-v5 without
+sticky actions and with the 108K-frame cap, then AtariPreprocessing (1-30 no-op starts, action repeat 4
+with a max over the last 2 frames, 84x84 grey uint8), then `LifeLossAndFireReset` (a life loss ends a
+training episode but not the game, `info["game_over"]` marks real ends; FIRE after resets where the
+game needs it). Every convention, with the reasons: docs/atari.md. Needs `pip install "lsrl_lab[atari]"`.
+Taught in notebooks/03_atari.
 """
 
 from __future__ import annotations
 
-import difflib
-
 import gymnasium
 
 from ..errors import LsrlError
+from ..names import close_matches, name_key
 
 __all__ = ["GAMES", "LifeLossAndFireReset", "make_atari", "resolve_game"]
 
@@ -83,11 +42,7 @@ _INSTALL_HINT = 'pip install "lsrl_lab[atari]"'
 NOOP, FIRE = 0, 1  # action indices in every minimal action set that has FIRE
 
 
-def _key(name: str) -> str:
-    return name.strip().lower().replace("_", "").replace("-", "").replace(" ", "")
-
-
-_BY_KEY = {_key(g): g for g in GAMES}
+_BY_KEY = {name_key(g): g for g in GAMES}
 
 
 def resolve_game(name: str) -> str:
@@ -98,13 +53,13 @@ def resolve_game(name: str) -> str:
     """
     if not isinstance(name, str):
         raise LsrlError(f"an Atari game name must be a string, got {name!r}; lsrl_lab.envs.atari.GAMES lists all 56")
-    key = _key(name)
+    key = name_key(name)
     if key in _BY_KEY:
         return _BY_KEY[key]
     if key == "surround":
         raise LsrlError("surround is not one of the paper's 56 Atari games (atari-py did not support it); "
                         "lsrl_lab.envs.atari.GAMES lists all 56")
-    close = [_BY_KEY[k] for k in difflib.get_close_matches(key, _BY_KEY, n=3, cutoff=0.5)]
+    close = close_matches(name, GAMES)
     hint = f"did you mean {', '.join(close)}? " if close else ""
     raise LsrlError(f"unknown Atari game {name!r}; {hint}lsrl_lab.envs.atari.GAMES lists all 56")
 

@@ -1,89 +1,11 @@
 """Synthetic sepsis simulator with the GYMIC (gym-sepsis) interface (Sec. 5.1, Appendix A "GYMIC").
 
-The original GYMIC environment is driven by Keras models trained on MIMIC-III patient records,
-which cannot be shipped. This module is a hand-written replacement with the same interface: every
-number in it was chosen by hand or measured on this simulator itself; NOTHING comes from patient
-data. It is a teaching testbed, not a clinical model.
-
-Interface (as gym-sepsis)
--------------------------
-* Observation: one state of the 46 features in `FEATURE_NAMES` (labs, vitals, demographics, vent,
-  severity scores), float32, standardised as (value - mean) / sd with `FEATURE_MEAN` / `FEATURE_STD`
-  so that a network can read it directly (gym-sepsis also fed normalised features). The constants
-  were measured on this simulator under the random policy; `to_physical(obs)` undoes the scaling.
-  The agent stacks 4 states itself (184-d input, paper Appendix B). The box bounds follow from
-  clipping every physical value to a plausible range.
-* Action: `Discrete(25)`, action = 5 * iv_bin + vaso_bin (`encode_action` / `decode_action`);
-  bin 0 is no treatment, bins 1..4 give the doses `IV_DOSE` (added to the fluid balance) and
-  `VASO_DOSE` (vasopressor, acts while given).
-* One step = 4 hours. Reward +15 when the patient is released, -15 on death, 0 otherwise. Every
-  episode ends by termination within `MAX_STEPS` = 24 steps (4 days); at the last step the outcome
-  is decided from the latent state, so `truncated` is always False. `info` has "outcome"
-  ("released", "died" or None), "severity" (O + 0.5 I, below) and "t"; `env.latent_state()` shows
-  the rest of the hidden state.
-
-Latent patient (hidden from the agent)
---------------------------------------
-Static, sampled at reset: age, sex, race, height, weight (from a BMI), Elixhauser comorbidity
-count, blood culture positive; frailty = 0.03 (age - 64) + 0.15 (elixhauser - 2.5); with
-probability 6 % the infection resists the standard antibiotics. Dynamic, one number each:
-  I  infection / inflammation (>= 0, starts ~1.0, higher with a positive blood culture)
-  V  fluid balance (0 = euvolaemic, < 0 dry / hypovolaemic, > 0 overloaded; starts ~ -0.6 I)
-  T  vascular tone (0 = normal, < 0 vasoplegic; starts ~ -0.5 I)
-  O  organ dysfunction (>= 0, starts ~0.5)
-  vent  mechanical ventilation (0/1; on at admission for some sick patients, switched on for good
-        when O > 2.5 or the lungs are badly oedematous)
-
-Each step, with doses f = IV_DOSE[iv], p = VASO_DOSE[vaso] and Gaussian noise e:
-  1. Standard care (antibiotics) clears the infection, slower in frail or failing patients:
-     I <- I (0.82 + 0.03 frailty + 0.03 O) + 0.08 e (0.99 instead of 0.82 if resistant).
-  2. Capillary leak drains the circulation, fluids fill it, the kidneys remove excess (less when
-     organs fail or the patient is frail), and a dry patient slowly refills:
-     V <- V - 0.25 I + f - 0.4 kidney max(V, 0) + 0.1 max(-V, 0) + 0.1 e.
-  3. Tone relaxes towards an infection-driven target: T <- T + 0.4 (-0.6 I - T) + 0.08 e.
-  4. Mean arterial pressure MAP = 78 + preload(V) + 14 T + 25 p_eff. Preload is 12 V when dry but
-     only 4 min(V, 1.5) when full (more fluid barely raises the pressure); p_eff is p scaled down
-     in a dry circulation (pressors work poorly in an "empty tank").
-  5. Organ dysfunction grows with hypoperfusion h = max(0, 65 - MAP) / 10, lung oedema
-     max(0, V - 0.8), vasopressor harm (p (MAP - 90) / 10 above 90 mmHg, plus 0.15 p^2 dose
-     toxicity) and infection, and heals by a fraction of itself (slower when frail or hypoperfused):
-     O <- O + 0.25 h + 0.3 oedema + 0.2 pressor_harm + 0.05 I - heal O + 0.05 e.
-     So treatment effects depend on the state: fluids help a dry patient (MAP up, lactate down) and
-     harm an overloaded one (oedema); vasopressors help a hypotensive patient and harm a
-     normotensive one at high doses. Under- and over-treatment both damage organs.
-  6. Outcome: death with probability sigmoid(-9.8 + 2 O + h + 0.3 frailty); otherwise, if stable
-     (I < 0.5, O < 1.2, no hypoperfusion), release with probability 0.4 (1 - p) (hardly anyone
-     leaves the ICU on a high pressor dose). At step MAX_STEPS the patient is released if the
-     severity O + 0.5 I is below 2.6, otherwise dies.
-
-Observation model
------------------
-Each lab / vital = base + linear combination of latent features (I, dry = max(-V, 0),
-wet = max(V, 0), oedema, O, MAP, h, lactate, p, T) + Gaussian measurement noise, clipped to a
-plausible range (table `_OBS_MODEL`). E.g. haematocrit rises when dry and falls when diluted, SpO2
-falls with lung oedema, lactate = 1 + 2 h + 0.4 I + 0.5 O + 0.3 dry, creatinine and BUN rise with O
-and when dry, heart rate with I, dryness and pressors, WBC / bands / temperature with I. SysBP and
-DiasBP are MAP + 2/3 and - 1/3 of a pulse pressure that vasoplegia widens. SOFA, LODS, SIRS and
-qSOFA (with its three sub-scores) are computed from the noisy values shown (plus a hidden GCS and
-PaO2/FiO2) with simplified versions of the usual point tables, so they agree with the vitals.
-
-Calibration (measured on this simulator; 20,000 episodes each, seeds 1,000,000 + i; mean +- s.e.)
-----------------------------------------------------------------------------------------------
-  policy                               mean return     mortality   mean length (steps)
-  uniformly random                     +12.84 +- 0.05    7.2 %        9.3
-  rule_based_policy (this module)      +14.55 +- 0.03    1.5 %        7.3
-  best constant action (iv 2, vaso 3)  +14.12 +- 0.04    2.9 %        9.6
-  never treat (action 0)                +6.55 +- 0.10   28.2 %       10.2
-  always max fluids + vaso (24)        -14.95 +- 0.01   99.8 %       10.7
-The paper reports about +13 for a random policy. The rule beats random by +1.7 and the best
-constant action by +0.4, so there is state-dependent treatment for an RL agent to learn.
-Speed: about 85K raw env steps/s (resets included; ~45K on a busy machine) in one process on a
-2-core machine: a step is scalar Python arithmetic plus a few small numpy operations, and the
-noise is drawn in blocks.
-
-Determinism: the same seed and the same actions give the same trajectory. Noise comes from
-`self.np_random` in blocks of 256 steps, so after one seeded reset the following unseeded episodes
-are reproducible too.
+The original GYMIC environment is driven by models trained on MIMIC-III patient records, which
+cannot be shipped; this is a hand-written replacement with the same interface (46 standardised
+features, 25 actions = 5 fluid x 5 vasopressor bins, one step = 4 hours, +15 released / -15 died,
+every episode terminates within 24 steps). NOTHING in it comes from patient data: it is a teaching
+testbed, not a clinical model. The latent patient, the observation model, the calibration table and
+the determinism contract are in docs/gymic.md. Taught in notebooks/02_gymic.
 """
 
 from __future__ import annotations
@@ -437,6 +359,8 @@ class GymicEnv(gymnasium.Env):
 
     # ---------------------------------------------------------------------------------------------
     def step(self, action):
+        # One 4-hour step, written out in the order of docs/gymic.md's six dynamics steps (about 60 lines):
+        # split into helpers it would scatter one model across the file and cost a call per line of it.
         if self._done:
             raise RuntimeError("step() called on a finished episode; call reset()")
         a = int(action)

@@ -1,15 +1,15 @@
-"""Running experiments: `train(config)`, run folders written atomically, loading and comparing runs (SPEC §5).
+"""One run: `train(config)`, its run folder written atomically, and loading run folders back (protocol §5).
 
 A run folder holds config.json (the config plus library versions and git commit), eval_curve.csv,
 episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check) and
 summary.json. It is built in a temporary sibling folder and renamed into place only when complete,
-so a crash or Ctrl-C never leaves a half-written run. Taught in notebooks/02_gymic and 06_rsi_and_results.
+so a crash or Ctrl-C never leaves a half-written run. Tables over many runs are in `results`, batches of
+runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import hashlib
 import io
 import json
@@ -25,14 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import criteria, metrics
+from . import metrics
 from .config import Config, make_config
 from .envs import make_env
-from .errors import LsrlError
+from .errors import LsrlError, is_count, require
 from .loop import run as run_loop
 
-__all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "compare", "summarize",
-           "format_table", "summarize_domain", "format_domain_table", "run_name"]
+__all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "finished_run", "run_name", "build_agent"]
 
 
 @dataclass
@@ -66,7 +65,7 @@ class RunResult:
 
     @property
     def final_reward(self) -> float:
-        """R of RSI: mean evaluation return over the last 10% of training (SPEC §5)."""
+        """R of RSI: mean evaluation return over the last 10% of training (protocol §5)."""
         return metrics.last_fraction_mean(self.eval_curve[:, 0], self.eval_curve[:, 1],
                                           total_steps=self.config.total_steps)
 
@@ -112,12 +111,10 @@ def run_name(config: Config) -> str:
     settings appended ("...-seed0-3f2a9c1e"), so runs that differ never share a folder.
     """
     name = f"{config.env.replace(':', '-')}-{config.criterion}-{config.preset}-seed{config.seed}"
-    mine = dict(config.to_dict(), progress=None)
-    preset = dict(make_config(config.env, config.criterion, preset=config.preset, seed=config.seed).to_dict(),
-                  progress=None)
-    if mine == preset:
+    if config == make_config(config.env, config.criterion, preset=config.preset, seed=config.seed):
         return name
-    return f"{name}-{hashlib.sha1(json.dumps(mine, sort_keys=True).encode()).hexdigest()[:8]}"
+    digest = hashlib.sha1(json.dumps(config.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+    return f"{name}-{digest}"
 
 
 def build_agent(config: Config, env):
@@ -125,17 +122,21 @@ def build_agent(config: Config, env):
     if config.algo == "sac":
         from .agents.sac import SACAgent
         return SACAgent(config.agent, env.observation_space.shape, env.action_space.low,
-                        env.action_space.high, total_steps=config.total_steps, seed=config.seed)
+                        env.action_space.high, seed=config.seed)
     from .agents.rainbow import RainbowAgent
     return RainbowAgent(config.agent, env.observation_space.shape, env.action_space.n,
                         total_steps=config.total_steps, seed=config.seed,
                         frame_dtype=env.observation_space.dtype)
 
 
-def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None) -> RunResult:
+def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *,
+          progress: bool = True, torch_threads: int = 1) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
+    How the run is executed does not change what it is: `progress` shows a bar, `torch_threads` sets
+    torch's intra-op threads (1, the default, is fastest for these small networks and leaves a core
+    per parallel run).
     """
     import torch
     from threadpoolctl import threadpool_limits
@@ -143,15 +144,16 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
 
     if not isinstance(config, Config):
         raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
-    torch.set_num_threads(config.torch_threads)
+    require(is_count(torch_threads), f"torch_threads must be a positive integer, got {torch_threads!r}")
+    torch.set_num_threads(torch_threads)
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     agent = build_agent(config, env)
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
-               unit="step", disable=not config.progress, leave=False)
+               unit="step", disable=not progress, leave=False)
     try:
         # numpy's BLAS (hashes, eigenvalues) gets the same thread budget as torch: its worker threads
         # only spin on these small products and steal the core of a parallel run
-        with threadpool_limits(limits=config.torch_threads, user_api="blas"):
+        with threadpool_limits(limits=torch_threads, user_api="blas"):
             out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
                            eval_episodes=config.eval_episodes, seed=config.seed, progress=bar)
@@ -259,12 +261,6 @@ def load_runs(root: str | os.PathLike) -> list[RunResult]:
             if not p.parent.name.startswith(".")]
 
 
-# --- comparisons ----------------------------------------------------------------------------------
-def _train_job(args):
-    config, run_dir = args
-    return train(config, run_dir)
-
-
 def finished_run(config: Config, run_dir: Path | None) -> RunResult | None:
     """The run already in run_dir if it was made from exactly this config (else None: train it)."""
     if run_dir is None or not (run_dir / "summary.json").is_file():
@@ -273,125 +269,4 @@ def finished_run(config: Config, run_dir: Path | None) -> RunResult | None:
         done = load_run(run_dir)
     except LsrlError:
         return None  # unreadable: retrain; the new folder replaces it atomically
-    return done if done.config == dataclasses.replace(config, progress=done.config.progress) else None
-
-
-def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
-            resume: bool = False) -> list[RunResult]:
-    """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
-
-    Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
-    same config is loaded instead of retrained, so an interrupted benchmark picks up where it stopped.
-    """
-    from tqdm.auto import tqdm
-
-    dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
-    results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
-    todo = [i for i, r in enumerate(results) if r is None]
-    if jobs <= 1:
-        for i in todo:
-            results[i] = train(configs[i], dirs[i])
-        return results
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    quiet = [dataclasses.replace(c, progress=False) for c in configs]
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_train_job, (quiet[i], dirs[i])): i for i in todo}
-        with tqdm(total=len(todo), desc="runs", unit="run") as bar:
-            for fut in as_completed(futures):
-                r = results[futures[fut]] = fut.result()
-                bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
-                bar.update(1)
-    return results
-
-
-def summarize(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
-    """One row per criterion: seed-averaged R and C, and RSI under both conventions for C-hat (SPEC §1).
-
-    RSI (none-run) uses the measured cost of the reference run; RSI (env-steps) uses K minus the
-    warm-up, the paper's GYMIC/MuJoCo convention.
-    """
-    by_crit: dict[str, list[RunResult]] = {}
-    for r in results:
-        by_crit.setdefault(r.config.criterion, []).append(r)
-    if reference not in by_crit:
-        raise LsrlError(f"RSI needs the {reference!r} runs as its reference; include criterion {reference!r}")
-    ref = by_crit[reference]
-    ref_reward = float(np.mean([r.final_reward for r in ref]))
-    ref_cost = float(np.mean([r.switching_cost for r in ref]))
-    env_steps = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in ref]))
-    order = {name: i for i, name in enumerate(criteria.available())}  # the paper's order
-    rows = []
-    for crit, runs in sorted(by_crit.items(), key=lambda item: order.get(item[0], len(order))):
-        reward = float(np.mean([r.final_reward for r in runs]))
-        cost = float(np.mean([r.switching_cost for r in runs]))
-        rows.append({"criterion": crit, "seeds": len(runs), "reward": reward,
-                     "reward_std": float(np.std([r.final_reward for r in runs])), "cost": cost,
-                     "rsi": metrics.rsi(reward, cost, ref_reward, ref_cost, sigma=sigma),
-                     "rsi_env_steps": metrics.rsi(reward, cost, ref_reward, env_steps, sigma=sigma)})
-    return rows
-
-
-def format_table(rows: list[dict]) -> str:
-    """The RSI table as aligned text."""
-    head = f"{'criterion':<11} {'seeds':>5} {'reward (last 10%)':>18} {'switching cost':>15} " \
-           f"{'RSI':>6} {'RSI (C=K)':>10}"
-    lines = [head, "-" * len(head)]
-    for r in rows:
-        lines.append(f"{r['criterion']:<11} {r['seeds']:>5} {r['reward']:>11.2f} ± {r['reward_std']:<4.2f} "
-                     f"{r['cost']:>15.1f} {r['rsi']:>6.2f} {r['rsi_env_steps']:>10.2f}")
-    return "\n".join(lines)
-
-
-def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
-    """Table 1 for a domain: per env, seed-averaged R and C; RSI per env; its average over the envs.
-
-    One row per criterion with `rsi` (C-hat = the None run's measured cost) and `rsi_env_steps`
-    (C-hat = K minus the warm-up), each the mean over envs, `per_env` RSI values, the envs counted
-    and the mean switching cost relative to None's. Every env needs the same criteria.
-    """
-    by_env: dict[str, list[RunResult]] = {}
-    for r in results:
-        by_env.setdefault(r.config.env, []).append(r)
-    if not by_env:
-        raise LsrlError("no runs to summarize")
-    table, steps = {}, {}
-    for env, runs in by_env.items():
-        crits: dict[str, list[RunResult]] = {}
-        for r in runs:
-            crits.setdefault(r.config.criterion, []).append(r)
-        if reference not in crits:
-            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
-        table[env] = {c: (float(np.mean([r.final_reward for r in rs])), float(np.mean([r.switching_cost for r in rs])))
-                      for c, rs in crits.items()}
-        steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
-    try:
-        measured = metrics.rsi_table(table, reference=reference, sigma=sigma)
-        per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, ref_cost=steps)
-    except ValueError as e:
-        raise LsrlError(f"cannot average RSI over the domain: {e}") from None
-    order = {name: i for i, name in enumerate(criteria.available())}
-    rows = []
-    for crit in sorted(measured, key=lambda c: order.get(c, len(order))):
-        rel = [table[e][crit][1] / max(table[e][reference][1], 1.0) for e in table]
-        row = {"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
-               "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
-               "per_env": measured[crit]["per_task"]}
-        if all(e.startswith("atari:") for e in table):  # Atari: R as human-normalised scores too
-            hns = metrics.hns_summary({e.partition(":")[2]: table[e][crit][0] for e in table})
-            row.update(hns_mean=hns["mean"], hns_median=hns["median"])
-        rows.append(row)
-    return rows
-
-
-def format_domain_table(rows: list[dict]) -> str:
-    """The domain RSI table (Table 1's row for one domain) as aligned text."""
-    hns = all("hns_mean" in r for r in rows)
-    head = f"{'criterion':<11} {'envs':>5} {'cost / None':>12} {'avg RSI':>8} {'avg RSI (C=K)':>14}"
-    head += f" {'mean HNS':>9} {'median HNS':>11}" if hns else ""
-    lines = [head, "-" * len(head)]
-    for r in rows:
-        line = (f"{r['criterion']:<11} {r['envs']:>5} {r['cost_vs_reference']:>12.4f} {r['rsi']:>8.2f} "
-                f"{r['rsi_env_steps']:>14.2f}")
-        lines.append(line + (f" {r['hns_mean']:>9.3f} {r['hns_median']:>11.3f}" if hns else ""))
-    return "\n".join(lines)
+    return done if done.config == config else None

@@ -1,0 +1,111 @@
+"""Tables over many runs: the RSI table of one env, and Table 1's row for a domain (paper Eq. 2, Table 1; protocol §5).
+
+Rows come in the paper's order (each criterion's `order`); a criterion that is not registered in this
+process sorts last.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import criteria, metrics
+from .errors import LsrlError
+from .runs import RunResult
+
+__all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table"]
+
+
+def _paper_order() -> dict[str, int]:
+    return {name: i for i, name in enumerate(criteria.available())}
+
+
+def summarize(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
+    """One row per criterion: seed-averaged R and C, and RSI under both conventions for C-hat (protocol §1).
+
+    RSI (none-run) uses the measured cost of the reference run; RSI (env-steps) uses K minus the
+    warm-up, the paper's GYMIC/MuJoCo convention.
+    """
+    by_crit: dict[str, list[RunResult]] = {}
+    for r in results:
+        by_crit.setdefault(r.config.criterion, []).append(r)
+    if reference not in by_crit:
+        raise LsrlError(f"RSI needs the {reference!r} runs as its reference; include criterion {reference!r}")
+    ref = by_crit[reference]
+    ref_reward = float(np.mean([r.final_reward for r in ref]))
+    ref_cost = float(np.mean([r.switching_cost for r in ref]))
+    env_steps = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in ref]))
+    order = _paper_order()
+    rows = []
+    for crit, runs in sorted(by_crit.items(), key=lambda item: order.get(item[0], len(order))):
+        reward = float(np.mean([r.final_reward for r in runs]))
+        cost = float(np.mean([r.switching_cost for r in runs]))
+        rows.append({"criterion": crit, "seeds": len(runs), "reward": reward,
+                     "reward_std": float(np.std([r.final_reward for r in runs])), "cost": cost,
+                     "rsi": metrics.rsi(reward, cost, ref_reward, ref_cost, sigma=sigma),
+                     "rsi_env_steps": metrics.rsi(reward, cost, ref_reward, env_steps, sigma=sigma)})
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """The RSI table as aligned text."""
+    head = f"{'criterion':<11} {'seeds':>5} {'reward (last 10%)':>18} {'switching cost':>15} " \
+           f"{'RSI':>6} {'RSI (C=K)':>10}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['criterion']:<11} {r['seeds']:>5} {r['reward']:>11.2f} ± {r['reward_std']:<4.2f} "
+                     f"{r['cost']:>15.1f} {r['rsi']:>6.2f} {r['rsi_env_steps']:>10.2f}")
+    return "\n".join(lines)
+
+
+def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
+    """Table 1 for a domain: per env, seed-averaged R and C; RSI per env; its average over the envs.
+
+    One row per criterion with `rsi` (C-hat = the None run's measured cost) and `rsi_env_steps`
+    (C-hat = K minus the warm-up), each the mean over envs, `per_env` RSI values, the envs counted
+    and the mean switching cost relative to None's. Every env needs the same criteria.
+    """
+    by_env: dict[str, list[RunResult]] = {}
+    for r in results:
+        by_env.setdefault(r.config.env, []).append(r)
+    if not by_env:
+        raise LsrlError("no runs to summarize")
+    table, steps = {}, {}
+    for env, runs in by_env.items():
+        crits: dict[str, list[RunResult]] = {}
+        for r in runs:
+            crits.setdefault(r.config.criterion, []).append(r)
+        if reference not in crits:
+            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
+        table[env] = {c: (float(np.mean([r.final_reward for r in rs])), float(np.mean([r.switching_cost for r in rs])))
+                      for c, rs in crits.items()}
+        steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
+    try:
+        measured = metrics.rsi_table(table, reference=reference, sigma=sigma)
+        per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, ref_cost=steps)
+    except ValueError as e:
+        raise LsrlError(f"cannot average RSI over the domain: {e}") from None
+    order = _paper_order()
+    rows = []
+    for crit in sorted(measured, key=lambda c: order.get(c, len(order))):
+        rel = [table[e][crit][1] / max(table[e][reference][1], 1.0) for e in table]
+        row = {"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
+               "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
+               "per_env": measured[crit]["per_task"]}
+        if all(e.startswith("atari:") for e in table):  # Atari: R as human-normalised scores too
+            hns = metrics.hns_summary({e.partition(":")[2]: table[e][crit][0] for e in table})
+            row.update(hns_mean=hns["mean"], hns_median=hns["median"])
+        rows.append(row)
+    return rows
+
+
+def format_domain_table(rows: list[dict]) -> str:
+    """The domain RSI table (Table 1's row for one domain) as aligned text."""
+    hns = all("hns_mean" in r for r in rows)
+    head = f"{'criterion':<11} {'envs':>5} {'cost / None':>12} {'avg RSI':>8} {'avg RSI (C=K)':>14}"
+    head += f" {'mean HNS':>9} {'median HNS':>11}" if hns else ""
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        line = (f"{r['criterion']:<11} {r['envs']:>5} {r['cost_vs_reference']:>12.4f} {r['rsi']:>8.2f} "
+                f"{r['rsi_env_steps']:>14.2f}")
+        lines.append(line + (f" {r['hns_mean']:>9.3f} {r['hns_median']:>11.3f}" if hns else ""))
+    return "\n".join(lines)

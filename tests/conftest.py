@@ -1,0 +1,99 @@
+"""Helpers shared by the test modules (no test module imports another).
+
+`expected_switches` is Alg. 1 with Eq. 1 applied to a criterion's candidate steps; `SWITCH_RULES` holds,
+for each criterion, the check that a run's switch log follows that criterion's rule (protocol §1-§2);
+`assert_same_run` compares two runs bit for bit.
+"""
+
+import numpy as np
+
+from lsrl_lab.criteria.functional import is_power_of
+
+
+def expected_switches(candidate_steps, update_steps, total):
+    """Alg. 1 with Eq. 1: a 'yes' is a switch only if an update happened since the last switch."""
+    updates, out, pending = set(np.asarray(update_steps).tolist()), [], False
+    candidates = set(int(k) for k in candidate_steps)
+    for k in range(1, total + 1):
+        pending |= k in updates
+        if k in candidates and pending:
+            out.append(k)
+            pending = False
+    return out
+
+
+def episode_ends(result) -> set:
+    """Env steps at which a training game ended (GYMIC, MuJoCo: every episode end)."""
+    return set(result.episode_returns[:, 0].astype(int).tolist())
+
+
+def trace_of(result) -> dict:
+    return dict(zip(result.trace[:, 0].astype(int).tolist(), result.trace[:, 1].tolist()))
+
+
+def assert_same_run(a, b):
+    np.testing.assert_array_equal(a.switch_steps, b.switch_steps)
+    np.testing.assert_array_equal(a.switch_forced, b.switch_forced)
+    np.testing.assert_array_equal(a.switch_statistic, b.switch_statistic)
+    np.testing.assert_array_equal(a.eval_curve, b.eval_curve)
+    np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
+    np.testing.assert_array_equal(a.trace, b.trace)
+
+
+# --- each criterion's rule, checked on a run's switch log --------------------------------------------
+# Every function takes the run and the env steps at which its agent learned.
+
+def rule_none(r, updates):
+    """One switch per learning step (Rainbow: per update; SAC: per burst of 50)."""
+    np.testing.assert_array_equal(r.switch_steps, updates)
+    assert not r.switch_forced.any() and len(r.trace) == 0
+
+
+def rule_fix(r, updates):
+    """A switch at each multiple of n that has an update since the previous switch."""
+    n, total = r.config.criterion_params.get("n", 1000), r.config.total_steps
+    assert r.switch_steps.tolist() == expected_switches(range(n, total + 1, n), updates, total)
+    assert len(r.switch_steps) > 0 and len(r.trace) == 0
+
+
+def rule_policy(r, updates):
+    """Periodic checks every check_every env steps; a switch exactly where delta >= sigma_p."""
+    crit, trace = r.config.make_criterion(), trace_of(r)
+    assert trace and all(k % crit.check_every == 0 for k in trace) and all(v >= 0 for v in trace.values())
+    if r.config.algo == "rainbow":
+        assert all(v <= 1 for v in trace.values())                   # a mismatch ratio
+    assert r.switch_steps.tolist() == [k for k in trace if trace[k] >= crit.sigma_p]
+    assert not r.switch_forced.any()
+
+
+def rule_feature(r, updates):
+    """Checks only at resets, a switch where sim <= sigma_f, forced ones after force_interval without a reset."""
+    crit, trace, ends = r.config.make_criterion(), trace_of(r), episode_ends(r)
+    s = r.switch_steps
+    checked, forced = s[~r.switch_forced], s[r.switch_forced]
+    assert set(trace) <= ends
+    assert set(checked.tolist()) == {k for k in trace if trace[k] <= crit.sigma_f}
+    for k in forced:
+        assert not ends & set(range(k - crit.force_interval + 1, k + 1))
+    assert np.all(np.isnan(r.switch_statistic[r.switch_forced])) and len(s) > 0
+
+
+def rule_visitation(r, updates):
+    """A count at every env step; a switch where the count is a power of eta (with an update since)."""
+    trace, total = trace_of(r), r.config.total_steps
+    assert list(trace) == list(range(1, total + 1))
+    powers = [k for k, c in trace.items() if is_power_of(int(c), r.config.make_criterion().eta)]
+    assert r.switch_steps.tolist() == expected_switches(powers, updates, total) and len(r.switch_steps) > 0
+
+
+def rule_info(r, updates):
+    """A growth factor at every env step; a switch where it reaches 2 (with an update since)."""
+    trace, total = trace_of(r), r.config.total_steps
+    assert list(trace) == list(range(1, total + 1))
+    assert r.switch_steps.tolist() == expected_switches([k for k, g in trace.items() if g >= 2.0 - 1e-9],
+                                                        updates, total)
+    assert np.all(r.switch_statistic >= 2.0 - 1e-9) and not r.switch_forced.any()
+
+
+SWITCH_RULES = {"none": rule_none, "fix": rule_fix, "policy": rule_policy, "feature": rule_feature,
+                "visitation": rule_visitation, "info": rule_info}
