@@ -5,7 +5,10 @@ the lessons. Taught in notebooks/02_gymic, 03_atari and 04_mujoco.
 
 from __future__ import annotations
 
+import json
 import os
+import signal
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -14,44 +17,131 @@ from . import criteria as criteria_registry
 from .config import Config, make_config
 from .envs import MUJOCO_TASKS, canonical_env
 from .errors import LsrlError, is_count, require
-from .runs import RunResult, finished_run, load_runs, run_name, train
+from .runs import RunResult, checkpoint_folder, finished_run, load_runs, run_name, train
 
 __all__ = ["compare", "configs_for", "domain_envs", "plan_benchmark", "benchmark", "BenchmarkPlan",
-           "BenchmarkReport"]
+           "BenchmarkReport", "RunsFailed", "Interrupted"]
+
+
+class RunsFailed(LsrlError):
+    """Some runs of a batch raised; the others finished. `results` has None where a run failed."""
+
+    def __init__(self, results: list, failures: dict):
+        self.results, self.failures = results, failures
+        names = "; ".join(f"{f['env']}/{f['criterion']}/seed{f['seed']}: {f['error']}" for f in failures.values())
+        super().__init__(f"{len(failures)} of {len(results)} runs failed ({names}); the others finished")
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a batch: running runs were stopped (their last checkpoint kept), queued ones never started."""
+
+    def __init__(self, finished: int, total: int, out_dir):
+        self.finished, self.total, self.out_dir = finished, total, out_dir
+        super().__init__(f"{finished} of {total} runs finished" + (f" in {out_dir}" if out_dir else ""))
+
+
+def _worker_init(parent: int) -> None:
+    """In each worker: die with the parent (Linux PR_SET_PDEATHSIG), and leave Ctrl-C to the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # not Linux: a worker of a killed parent finishes its current run
+    if os.getppid() != parent:  # the parent died before the line above took effect
+        os._exit(1)
 
 
 def _train_job(args):
-    config, run_dir = args
-    return train(config, run_dir, progress=False)
+    config, run_dir, resume, overwrite = args
+    return train(config, run_dir, progress=False, resume=resume, overwrite=overwrite)
+
+
+def _failure(config: Config, error: BaseException) -> dict:
+    return {"env": config.env, "criterion": config.criterion, "seed": config.seed,
+            "error": f"{type(error).__name__}: {error}",
+            "traceback": "".join(traceback.format_exception(type(error), error, error.__traceback__))}
+
+
+def _refuse_existing(configs: list[Config], dirs: list, resume: bool, overwrite: bool) -> None:
+    """Before any work: the same run twice, or runs that would silently replace finished folders."""
+    names = [run_name(c) for c in configs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    require(not twice, f"the batch holds the same run twice ({', '.join(twice)}); drop the duplicated "
+                       f"seeds or criteria")
+    if resume or overwrite or dirs[0] is None:
+        return
+    taken = [d for d in dirs if d.exists() or checkpoint_folder(d).exists()]
+    if taken:
+        raise LsrlError(f"{len(taken)} run folder(s) or checkpoints exist already (e.g. {taken[0]}); pass --resume "
+                        f"(resume=True) to keep them or --overwrite (overwrite=True) to train them again")
 
 
 def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
-            resume: bool = False, progress: bool = True) -> list[RunResult]:
+            resume: bool = False, progress: bool = True, overwrite: bool = False) -> list[RunResult]:
     """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
 
     Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
-    same config is loaded instead of retrained, so an interrupted benchmark picks up where it stopped.
+    same config is loaded instead of retrained and an unfinished one continues from its checkpoint, so
+    an interrupted benchmark picks up where it stopped. A run that raises does not stop the others: it
+    is recorded (out_dir/<run name>.failed.json, with the traceback) and `RunsFailed` is raised at the
+    end with every finished result. Ctrl-C stops the batch at once (`Interrupted`); workers also exit
+    when the parent process dies.
     """
-    from tqdm.auto import tqdm
-
     require(is_count(jobs), f"jobs must be >= 1 (runs at a time, --jobs), got {jobs!r}")
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
+    _refuse_existing(configs, dirs, resume, overwrite)
     results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
     todo = [i for i, r in enumerate(results) if r is None]
+    failures: dict[int, dict] = {}
     if jobs == 1:
         for i in todo:
-            results[i] = train(configs[i], dirs[i], progress=progress)
-        return results
+            try:
+                results[i] = train(configs[i], dirs[i], progress=progress, resume=resume, overwrite=overwrite)
+            except Exception as e:  # noqa: BLE001  (one run's failure is recorded; the batch goes on)
+                failures[i] = _failure(configs[i], e)
+    else:
+        _pool(configs, dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir)
+    for i, d in enumerate(dirs):
+        if d is not None and results[i] is not None:
+            d.with_name(d.name + ".failed.json").unlink(missing_ok=True)
+    if failures:
+        for i, record in failures.items():
+            if dirs[i] is not None:
+                dirs[i].parent.mkdir(parents=True, exist_ok=True)
+                dirs[i].with_name(dirs[i].name + ".failed.json").write_text(json.dumps(record, indent=2))
+        raise RunsFailed(results, failures)
+    return results
+
+
+def _pool(configs, dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir) -> None:
+    """The process pool of `compare`: fills results / failures; Ctrl-C stops every worker at once."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_train_job, (configs[i], dirs[i])): i for i in todo}
+
+    from tqdm.auto import tqdm
+
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite)): i for i in todo}
         with tqdm(total=len(todo), desc="runs", unit="run", disable=not progress) as bar:
             for fut in as_completed(futures):
-                r = results[futures[fut]] = fut.result()
-                bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: cost {r.switching_cost}")
+                i = futures[fut]
+                try:
+                    r = results[i] = fut.result()
+                    bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: "
+                                        f"cost {r.switching_cost}")
+                except Exception as e:  # noqa: BLE001
+                    failures[i] = _failure(configs[i], e)
+                    bar.set_postfix_str(f"{configs[i].env}/{configs[i].criterion}/seed{configs[i].seed}: FAILED")
                 bar.update(1)
-    return results
+    except KeyboardInterrupt:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)  # returns at once: its workers are gone
+        raise Interrupted(sum(r is not None for r in results), len(results), out_dir) from None
+    pool.shutdown()
 
 
 def for_criterion(criterion: str, overrides: dict) -> dict:
@@ -107,6 +197,8 @@ class BenchmarkReport:
     rows: list[dict] | None = None
     table: str | None = None
     figures: list[Path] = field(default_factory=list)
+    failures: list[dict] = field(default_factory=list)
+    """One record (env, criterion, seed, error, traceback) per run of this shard that raised."""
 
     @property
     def complete(self) -> bool:
@@ -143,9 +235,12 @@ def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bo
     report = BenchmarkReport(plan)
     if dry_run:
         return report
-    compare(plan.mine, plan.out, jobs=jobs, resume=True, progress=progress)
+    try:
+        compare(plan.mine, plan.out, jobs=jobs, resume=True, progress=progress)
+    except RunsFailed as e:
+        report.failures = list(e.failures.values())
     wanted = {run_name(c): c for c in plan.configs}
-    report.results = [r for r in load_runs(plan.out) if wanted.get(run_name(r.config)) == r.config]
+    report.results = [r for r in load_runs(plan.out, strict=False) if wanted.get(run_name(r.config)) == r.config]
     if not report.complete:
         return report
     report.rows = summarize_domain(report.results)

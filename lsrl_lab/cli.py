@@ -52,6 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+    r.add_argument("--resume", action="store_true", help="continue from the run's newest checkpoint "
+                   "(or keep its finished folder)")
+    r.add_argument("--overwrite", action="store_true", help="train again, replacing the run folder and its checkpoints")
+    r.add_argument("--keep-checkpoint", action="store_true", help="keep the final checkpoint (weights, replay, "
+                   "optimizer) after the run folder is written")
 
     c = sub.add_parser("compare", parents=[common], help="several criteria x seeds, then Fig. 1 and the RSI table")
     c.add_argument("--criteria", default=",".join(criteria.available()),
@@ -61,7 +66,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
     c.add_argument("--resume", action="store_true",
-                   help="load runs already finished in the results folder with the same config instead of retraining")
+                   help="load runs already finished in the results folder with the same config instead of retraining, "
+                        "and continue unfinished ones from their checkpoints")
+    c.add_argument("--overwrite", action="store_true", help="train every run again, replacing existing folders")
 
     b = sub.add_parser("benchmark", help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
     b.add_argument("--domain", required=True, choices=["gymic", "atari", "mujoco"])
@@ -93,7 +100,7 @@ def cmd_run(args) -> int:
     from .runs import run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
     run_dir = Path(args.out) / run_name(cfg)
-    result = train(cfg, run_dir)
+    result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
           f"final reward {s['final_reward']:.2f}, {s['sps']} env steps/s")
@@ -102,14 +109,20 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .batch import compare, configs_for
+    from .batch import RunsFailed, compare, configs_for
     from .plots import plot_comparison
     from .results import format_table, summarize
     names = _names(args.criteria)
     configs = configs_for([args.env], names, args.preset, args.seeds, _overrides(args.set))
     out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
-    results = compare(configs, out, jobs=args.jobs, resume=args.resume)
-    table = format_table(summarize(results)) if "none" in names else None
+    failed = None
+    try:
+        results = compare(configs, out, jobs=args.jobs, resume=args.resume, overwrite=args.overwrite)
+    except RunsFailed as e:
+        failed, results = e, [r for r in e.results if r is not None]
+    if not results:
+        raise failed
+    table = format_table(summarize(results)) if any(r.config.criterion == "none" for r in results) else None
     figure = out / "comparison.png"
     plot_comparison(results, figure, title=f"{configs[0].env}: {len(args.seeds)} seed(s), "
                                             f"{configs[0].total_steps:,} env steps")
@@ -119,7 +132,17 @@ def cmd_compare(args) -> int:
     else:
         print("(no RSI table: it needs the 'none' runs as its reference)")
     print(f"figure: {figure}\nrun folders: {out}")
-    return 0
+    return _report_failures(failed.failures.values() if failed else [], out)
+
+
+def _report_failures(failures, out: Path) -> int:
+    """Name each failed run (its traceback is in <out>/<run>.failed.json); exit code 1 if any."""
+    failures = list(failures)
+    for f in failures:
+        print(f"FAILED {f['env']}/{f['criterion']}/seed{f['seed']}: {f['error']}", file=sys.stderr)
+    if failures:
+        print(f"lsrl-lab: {len(failures)} run(s) failed; tracebacks in {out}/*.failed.json", file=sys.stderr)
+    return 1 if failures else 0
 
 
 def _shard(text: str) -> tuple[int, int]:
@@ -150,7 +173,7 @@ def cmd_benchmark(args) -> int:
     else:
         print(report.table)
         print(f"figures and table in {plan.out}")
-    return 0
+    return _report_failures(report.failures, plan.out)
 
 
 def cmd_exercises(args) -> int:
@@ -175,9 +198,10 @@ def main(argv=None) -> int:
     except LsrlError as e:
         print(f"lsrl-lab: error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("lsrl-lab: interrupted; finished run folders are kept, unfinished ones were not written",
-              file=sys.stderr)
+    except KeyboardInterrupt as e:
+        detail = f"{e}; " if str(e) else ""
+        print(f"lsrl-lab: interrupted; {detail}finished run folders and the last checkpoint of each unfinished run "
+              f"are kept (rerun with --resume)", file=sys.stderr)
         return 130
 
 

@@ -42,11 +42,15 @@ class RunSettings:
     """Env steps between evaluations of the deployed policy."""
     eval_episodes: int = 100
     """Episodes per evaluation (Atari: full games)."""
+    checkpoint_every: int = 0
+    """Env steps between checkpoints of the whole run state (0: none); see docs/checkpoints.md."""
 
     def __post_init__(self):
         for name in ("total_steps", "eval_every", "eval_episodes"):
             value = getattr(self, name)
             require(is_count(value), f"{name} must be a positive integer, got {value!r}")
+        require(is_count(self.checkpoint_every, 0),
+                f"checkpoint_every must be an integer >= 0 env steps (0: no checkpoints), got {self.checkpoint_every!r}")
 
 
 @dataclass(frozen=True)
@@ -74,10 +78,11 @@ PRESETS: dict[str, dict[str, Preset]] = {
         # every 10K over 100 episodes: the seed-mean return rises from 12.75 at step 0 to 14.25 at
         # 40K, then stays in [13.65, 15.0] (mean 14.6) at every eval from 60K to 400K. 100K env steps
         # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin.
-        "paper": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=100),
+        "paper": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=100,
+                                    checkpoint_every=50_000),
                         RainbowConfig(learning_starts=20_000, target_update=1_000)),
         # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
-        "quick": Preset(RunSettings(total_steps=40_000, eval_every=5_000, eval_episodes=50),
+        "quick": Preset(RunSettings(total_steps=40_000, eval_every=5_000, eval_episodes=50, checkpoint_every=10_000),
                         RainbowConfig(learning_starts=5_000, target_update=1_000, replay_capacity=100_000)),
         # Seconds per run, for tests and notebooks under CI: a short warm-up, FIX_100 and small
         # batches so that the criteria switch within 2K env steps.
@@ -88,11 +93,12 @@ PRESETS: dict[str, dict[str, Preset]] = {
     "atari": {
         # 3M agent steps (12M frames), Nature CNN + 512-unit dueling streams, target copy every 8K
         # steps, 1M replay; the deployed policy plays 10 full games every 100K steps (protocol §3-5).
-        "paper": Preset(RunSettings(total_steps=3_000_000, eval_every=100_000, eval_episodes=10),
+        "paper": Preset(RunSettings(total_steps=3_000_000, eval_every=100_000, eval_episodes=10,
+                                    checkpoint_every=100_000),
                         RainbowConfig(learning_starts=20_000, target_update=8_000, encoder="nature_cnn",
                                       stream_hidden=512)),
         # A first look on a laptop: the start of the learning curve.
-        "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3),
+        "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3, checkpoint_every=25_000),
                         RainbowConfig(learning_starts=10_000, target_update=2_000, replay_capacity=100_000,
                                       encoder="nature_cnn", stream_hidden=512)),
         # Seconds per run (CI, the lesson): about 150 updates, one full game at the start and the end.
@@ -104,8 +110,9 @@ PRESETS: dict[str, dict[str, Preset]] = {
     "mujoco": {
         # The paper's SAC table: 1.5M env steps, the deterministic deployed policy evaluated every 10K
         # env steps over 10 episodes; SACConfig's defaults are the table's values.
-        "paper": Preset(RunSettings(total_steps=1_500_000, eval_every=10_000, eval_episodes=10), SACConfig()),
-        "quick": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=5),
+        "paper": Preset(RunSettings(total_steps=1_500_000, eval_every=10_000, eval_episodes=10,
+                                    checkpoint_every=50_000), SACConfig()),
+        "quick": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=5, checkpoint_every=25_000),
                         SACConfig(learning_starts=5_000, replay_capacity=100_000)),
         # Seconds per run: a 500-step warm-up, then 30 rounds of 50 updates.
         "smoke": Preset(RunSettings(total_steps=2_000, eval_every=1_000, eval_episodes=2),

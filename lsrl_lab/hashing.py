@@ -53,3 +53,13 @@ class CountTable:
 
     def __len__(self) -> int:
         return len(self.counts)
+
+    def state_dict(self) -> dict:
+        """The counts as arrays: keys (n,) or (n, m) for tuple keys, counts (n,), for a checkpoint."""
+        keys = np.array(list(self.counts), dtype=np.int64)
+        return {"keys": keys, "counts": np.array(list(self.counts.values()), dtype=np.int64)}
+
+    def load_state_dict(self, state: dict) -> None:
+        keys, counts = state["keys"], state["counts"].tolist()
+        as_key = (lambda k: tuple(k)) if keys.ndim == 2 else (lambda k: k)
+        self.counts = {as_key(k): n for k, n in zip(keys.tolist(), counts)}

@@ -8,10 +8,12 @@ changes nothing, so it is not a switch (docs/protocol.md §1). Taught in noteboo
 
 from __future__ import annotations
 
+import random
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
+import torch
 
 from .criteria.base import Criterion, StepInfo
 from .interface import Agent
@@ -61,58 +63,109 @@ def evaluate(agent: Agent, env, episodes: int, seed: int) -> float:
     return total / episodes
 
 
+@dataclass
+class LoopState:
+    """Where Alg. 1 stands after env step k: all a checkpoint needs besides the agent, criterion and env."""
+
+    k: int
+    """Env steps taken."""
+    h: int
+    """Episode timestep of the next action."""
+    obs: np.ndarray
+    """The stacked observation the next action is taken from."""
+    episode_return: float = 0.0
+    """Env return of the game in progress."""
+    updates_at_deploy: int = 0
+    """agent.updates at the last deployment (Eq. 1: a copy with no update since is no switch)."""
+    log: SwitchLog = field(default_factory=SwitchLog)
+    curve: list = field(default_factory=list)
+    """(env step, mean evaluation return) pairs."""
+    returns: list = field(default_factory=list)
+    """(env step, return) of each finished training game."""
+    wall_time: float = 0.0
+    """Seconds spent in the loop so far, across resumes."""
+
+
+def snapshot(state: LoopState, agent, criterion: Criterion, env, rng: np.random.Generator) -> dict:
+    """The whole run state for a checkpoint: the loop's, the agent's, the criterion's, the env's and
+    every random generator the run draws from (docs/checkpoints.md)."""
+    from .envs import env_state
+    loop = {f.name: getattr(state, f.name) for f in fields(state) if f.name != "log"}
+    return {"loop": loop, "log": asdict(state.log), "agent": agent.state_dict(),
+            "criterion": criterion.state_dict(), "env": env_state(env), "rng": rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(), "python_rng": random.getstate()}
+
+
+def restore(saved: dict, agent, criterion: Criterion, env, rng: np.random.Generator) -> LoopState:
+    """The inverse of `snapshot`, after the agent, criterion (bound) and env were built afresh."""
+    from .envs import set_env_state
+    agent.load_state_dict(saved["agent"])
+    criterion.load_state_dict(saved["criterion"])
+    set_env_state(env, saved["env"])
+    rng.bit_generator.state = saved["rng"]
+    torch.set_rng_state(saved["torch_rng"])
+    random.setstate(saved["python_rng"])
+    loop = dict(saved["loop"])
+    return LoopState(**{**loop, "curve": [tuple(p) for p in loop["curve"]],
+                        "returns": [tuple(p) for p in loop["returns"]]}, log=SwitchLog(**saved["log"]))
+
+
 def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
-        eval_episodes: int, seed: int = 0, progress=None) -> LoopResult:
+        eval_episodes: int, seed: int = 0, progress=None, checkpoints=None) -> LoopResult:
     """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None.
 
     The agent acts with `act(obs)` (SAC samples from the deployed actor; Rainbow is greedy) and is
     evaluated with `act(obs, deterministic=True)`. Training-episode returns are logged per game: an env
     that ends an agent episode without ending the game (Atari's life loss) says so with
-    info["game_over"] = False.
+    info["game_over"] = False. `checkpoints` (a `checkpoint.Checkpoints`) saves the run state on its
+    schedule and, when it holds one, the run continues from its newest checkpoint.
     """
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
-    log = SwitchLog()
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
-    frame, _ = env.reset(seed=seed)
-    obs, h, episode_return = stacker.reset(frame), 0, 0.0
     eval_seed = 1_000_000 * (seed + 1)
-    curve = [(0, evaluate(agent, eval_env, eval_episodes, eval_seed))]
-    returns = []
-    updates_at_deploy = 0
-    start = time.perf_counter()
-    for k in range(1, total_steps + 1):
-        action = agent.act(obs)                                        # a_k ~ pi_dep(x_k)
+    resumed = checkpoints.latest() if checkpoints is not None else None
+    if resumed is None:
+        frame, _ = env.reset(seed=seed)
+        s = LoopState(k=0, h=0, obs=stacker.reset(frame))
+        s.curve.append((0, evaluate(agent, eval_env, eval_episodes, eval_seed)))
+    else:
+        s = restore(resumed[1], agent, criterion, env, rng)
+        stacker.obs[:] = s.obs
+    start = time.perf_counter() - s.wall_time
+    for k in range(s.k + 1, total_steps + 1):
+        action = agent.act(s.obs)                                      # a_k ~ pi_dep(x_k)
         frame, reward, terminated, truncated, info = env.step(action)
-        episode_return += float(reward)
+        s.episode_return += float(reward)
         ended = terminated or truncated
-        agent.observe(obs, action, reward, frame, h, terminated, truncated)   # store in D
+        agent.observe(s.obs, action, reward, frame, s.h, terminated, truncated)   # store in D
         agent.update(k)                                                # update theta_onl
-        decision = criterion.decide(StepInfo(k, h, ended, obs, action, agent.updates - updates_at_deploy))
+        decision = criterion.decide(StepInfo(k, s.h, ended, s.obs, action, agent.updates - s.updates_at_deploy))
         if decision.statistic is not None:
-            log.trace_steps.append(k)
-            log.trace_values.append(decision.statistic)
-        if decision.switch and agent.updates > updates_at_deploy:     # a copy that changes nothing is no switch
+            s.log.trace_steps.append(k)
+            s.log.trace_values.append(decision.statistic)
+        if decision.switch and agent.updates > s.updates_at_deploy:   # a copy that changes nothing is no switch
             agent.deploy()                                             # theta_dep <- theta_onl
-            updates_at_deploy = agent.updates
-            log.steps.append(k)
-            log.forced.append(decision.forced)
-            log.statistic.append(decision.statistic)
+            s.updates_at_deploy = agent.updates
+            s.log.steps.append(k)
+            s.log.forced.append(decision.forced)
+            s.log.statistic.append(decision.statistic)
             criterion.on_switch(k)
         if ended:
             if info.get("game_over", True):  # an Atari life loss ends the agent's episode, not the game
-                returns.append((k, episode_return))
-                episode_return = 0.0
+                s.returns.append((k, s.episode_return))
+                s.episode_return = 0.0
             frame, _ = env.reset()
-            obs, h = stacker.reset(frame), 0
+            s.obs, s.h = stacker.reset(frame), 0
         else:
-            obs, h = stacker.push(frame), h + 1
+            s.obs, s.h = stacker.push(frame), s.h + 1
         if k % eval_every == 0 or k == total_steps:
-            curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed + k)))
+            s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed + k)))
+        s.k, s.wall_time = k, time.perf_counter() - start
+        if checkpoints is not None and checkpoints.due(k, total_steps):
+            checkpoints.save(k, snapshot(s, agent, criterion, env, rng))
         if progress is not None and (k % 500 == 0 or k == total_steps):
-            elapsed = time.perf_counter() - start
-            progress.set_postfix(SPS=f"{k / elapsed:.0f}", switches=log.cost, refresh=False)
+            progress.set_postfix(SPS=f"{k / s.wall_time:.0f}", switches=s.log.cost, refresh=False)
             progress.update(k - progress.n)  # redraws with the postfix just set
-    return LoopResult(log, np.array(curve, dtype=np.float64).reshape(-1, 2),
-                      np.array(returns, dtype=np.float64).reshape(-1, 2), agent.updates,
-                      time.perf_counter() - start)
+    return LoopResult(s.log, np.array(s.curve, dtype=np.float64).reshape(-1, 2),
+                      np.array(s.returns, dtype=np.float64).reshape(-1, 2), agent.updates, s.wall_time)

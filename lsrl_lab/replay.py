@@ -247,6 +247,24 @@ class ReplayRing:
                      returns=G.astype(np.float32), next_obs=self.stacked(nxt),
                      discount=discount.astype(np.float32), weights=w.astype(np.float32))
 
+    _RING = ("frames", "actions", "rewards", "timestep", "is_marker", "terminal")
+
+    def state_dict(self) -> dict:
+        """What a checkpoint needs: the entries written so far, the sum tree, positions and the RNG."""
+        n = self.size
+        return {**{name: getattr(self, name)[:n] for name in self._RING}, "tree": self.tree.tree,
+                "max_priority": self.max_priority, "rng": self.rng.bit_generator.state, "pos": self.pos,
+                "size": n, "pending": list(self._pending)}
+
+    def load_state_dict(self, state: dict) -> None:
+        n = int(state["size"])
+        for name in self._RING:
+            getattr(self, name)[:n] = state[name]
+        self.tree.tree[:] = state["tree"]
+        self.max_priority = float(state["max_priority"])
+        self.rng.bit_generator.state = state["rng"]
+        self.pos, self.size, self._pending = int(state["pos"]), n, deque(state["pending"])
+
     def _require_ready(self) -> None:
         if not self.ready:
             raise ValueError("the replay holds no complete transition yet")

@@ -18,6 +18,7 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from .checkpoint import Checkpoints
 from .config import Config, make_config
 from .envs import make_env
 from .errors import LsrlError, is_count, require
@@ -129,14 +131,25 @@ def build_agent(config: Config, env):
                         frame_dtype=env.observation_space.dtype)
 
 
-def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *,
-          progress: bool = True, torch_threads: int = 1) -> RunResult:
+def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
+    """Where a run's checkpoints live by default: <parent>/.checkpoints/<run folder name>."""
+    run_dir = Path(run_dir)
+    return run_dir.parent / ".checkpoints" / run_dir.name
+
+
+def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress: bool = True,
+          torch_threads: int = 1, resume: bool = False, overwrite: bool = False,
+          checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
     How the run is executed does not change what it is: `progress` shows a bar, `torch_threads` sets
     torch's intra-op threads (1, the default, is fastest for these small networks and leaves a core
-    per parallel run).
+    per parallel run). Every `config.run.checkpoint_every` env steps the whole run state is saved to
+    `checkpoint_dir` (default: `checkpoint_folder(run_dir)`); `resume=True` continues from the newest
+    checkpoint (or returns the finished run folder of this config). An existing run folder or
+    checkpoint is never replaced silently: pass resume=True to keep it or overwrite=True to start over.
+    Checkpoints are removed once the run folder is written (keep_checkpoint=True keeps the final one).
     """
     import torch
     from threadpoolctl import threadpool_limits
@@ -145,8 +158,12 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     if not isinstance(config, Config):
         raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
     require(is_count(torch_threads), f"torch_threads must be a positive integer, got {torch_threads!r}")
+    checkpoints = _checkpoints(config, run_dir, checkpoint_dir, keep_checkpoint, resume, overwrite)
+    if resume and (done := finished_run(config, None if run_dir is None else Path(run_dir))) is not None:
+        return done
     torch.set_num_threads(torch_threads)
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
+    env = _with_fault(env, config)
     agent = build_agent(config, env)
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
                unit="step", disable=not progress, leave=False)
@@ -156,7 +173,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         with threadpool_limits(limits=torch_threads, user_api="blas"):
             out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
-                           eval_episodes=config.eval_episodes, seed=config.seed, progress=bar)
+                           eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
+                           checkpoints=checkpoints)
     finally:
         bar.close()
     log = out.switches
@@ -170,7 +188,52 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         updates=out.updates, wall_time=out.wall_time, versions=versions())
     if run_dir is not None:
         save_run(result, run_dir)
+    if checkpoints is not None:
+        checkpoints.clear(keep_last=keep_checkpoint)
     return result
+
+
+def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resume: bool,
+                 overwrite: bool) -> Checkpoints | None:
+    """The run's checkpoint folder, after refusing to replace an existing run or checkpoint silently."""
+    folder = checkpoint_dir or (None if run_dir is None else checkpoint_folder(run_dir))
+    checkpoints = None if folder is None else Checkpoints(folder, config.run.checkpoint_every, config.to_dict(),
+                                                          keep_final=keep_final)
+    if resume or overwrite:
+        if overwrite and checkpoints is not None:
+            checkpoints.clear()
+        return checkpoints
+    if run_dir is not None and Path(run_dir).exists():
+        raise LsrlError(f"run folder {run_dir} exists already; pass --resume (resume=True) to keep it, or "
+                        f"--overwrite (overwrite=True) to train it again")
+    if checkpoints is not None and checkpoints.files():
+        raise LsrlError(f"{checkpoints.folder} holds a checkpoint of this run; pass --resume (resume=True) to "
+                        f"continue it, or --overwrite (overwrite=True) to start over")
+    return checkpoints
+
+
+class _FaultAt:
+    """Test hook (LSRL_FAULT="<run-name part>@<env step>"): the env raises at that step in matching runs."""
+
+    def __init__(self, env, step: int):
+        self.env, self.step_at, self.steps = env, step, 0
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def step(self, action):
+        self.steps += 1
+        if self.steps >= self.step_at:
+            raise RuntimeError(f"fault injected by LSRL_FAULT at env step {self.steps}")
+        return self.env.step(action)
+
+
+def _with_fault(env, config: Config):
+    spec = os.environ.get("LSRL_FAULT", "")
+    part, _, step = spec.rpartition("@")
+    if not spec or part not in run_name(config) or not step.isdigit():
+        return env
+    return _FaultAt(env, int(step))
 
 
 # --- run folders ----------------------------------------------------------------------------------
@@ -252,13 +315,25 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
     return result
 
 
-def load_runs(root: str | os.PathLike) -> list[RunResult]:
-    """Every complete run folder under root (those with a summary.json), sorted by path."""
+def load_runs(root: str | os.PathLike, strict: bool = True) -> list[RunResult]:
+    """Every complete run folder under root (those with a summary.json), sorted by path.
+
+    A corrupt folder is an error (strict=True), or is skipped with a warning that names it.
+    """
     root = Path(root)
     if not root.is_dir():
         raise LsrlError(f"no results folder at {root}")
-    return [load_run(p.parent) for p in sorted(root.rglob("summary.json"))
-            if not p.parent.name.startswith(".")]
+    out = []
+    for p in sorted(root.rglob("summary.json")):
+        if any(part.startswith(".") for part in p.relative_to(root).parts[:-1]):
+            continue  # hidden: partial saves, checkpoints
+        try:
+            out.append(load_run(p.parent))
+        except LsrlError as e:
+            if strict:
+                raise
+            warnings.warn(f"skipped: {e}", RuntimeWarning, stacklevel=2)
+    return out
 
 
 def finished_run(config: Config, run_dir: Path | None) -> RunResult | None:

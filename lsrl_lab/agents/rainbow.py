@@ -225,6 +225,21 @@ class RainbowAgent:
         with torch.no_grad():  # one fused copy of all tensors: None deploys after every update
             torch._foreach_copy_(self._deployed_params, self._online_params)
 
+    # --- checkpoints (docs/checkpoints.md) --------------------------------------------------------
+    def state_dict(self) -> dict:
+        """The three networks, the optimizer, the replay and the count-bonus table."""
+        return {"online": self.online.state_dict(), "deployed": self.deployed.state_dict(),
+                "target": self.target.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "replay": self.replay.state_dict(), "bonus_counts": self.bonus_counts.state_dict(),
+                "updates": self.updates, "last_loss": self.last_loss}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("online", "deployed", "target", "optimizer"):
+            getattr(self, name).load_state_dict(state[name])
+        self.replay.load_state_dict(state["replay"])
+        self.bonus_counts.load_state_dict(state["bonus_counts"])
+        self.updates, self.last_loss = int(state["updates"]), float(state["last_loss"])
+
     # --- what the criteria read (Alg. 2; interface.CriterionView) -----------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
         return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng))

@@ -336,6 +336,23 @@ class SACAgent:
         with torch.no_grad():
             torch._foreach_copy_(self._deployed_params, self._online_params)
 
+    # --- checkpoints (docs/checkpoints.md) ----------------------------------------------------------
+    _MODULES = ("online", "deployed", "q1", "q2", "q1_target", "q2_target", "actor_optimizer", "critic_optimizer")
+
+    def state_dict(self) -> dict:
+        """The actors, critics, targets, both optimizers, the replay and both random generators."""
+        return {**{name: getattr(self, name).state_dict() for name in self._MODULES},
+                "replay": self.replay.state_dict(), "rng": self.rng.bit_generator.state,
+                "generator": self.generator.get_state(), "updates": self.updates, "env_steps": self.env_steps}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in self._MODULES:
+            getattr(self, name).load_state_dict(state[name])
+        self.replay.load_state_dict(state["replay"])
+        self.rng.bit_generator.state = state["rng"]
+        self.generator.set_state(state["generator"])
+        self.updates, self.env_steps = int(state["updates"]), int(state["env_steps"])
+
     # --- what the criteria read (Alg. 2; interface.CriterionView) -------------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
         return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()

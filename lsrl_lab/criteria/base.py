@@ -104,6 +104,17 @@ class Criterion(abc.ABC):
     def params(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
+    def state_dict(self) -> dict:
+        """What the criterion has learned during the run (counts, matrices, last check), for a checkpoint.
+
+        A criterion that keeps state between steps overrides this and `load_state_dict`; its random
+        generator is the loop's and is checkpointed by the loop.
+        """
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore `state_dict()` after `bind` (which re-draws any random projection identically)."""
+
 
 @dataclass
 class BatchCriterion(Criterion):
@@ -137,6 +148,12 @@ class BatchCriterion(Criterion):
         require(is_count(self.force_interval, 0), f"force_interval must be >= 0 env steps, an integer "
                 f"(0 disables it), got {self.force_interval!r}")
         self._last_check = 0
+
+    def state_dict(self) -> dict:
+        return {"last_check": self._last_check}
+
+    def load_state_dict(self, state: dict) -> None:
+        self._last_check = int(state["last_check"])
 
     @abc.abstractmethod
     def statistic(self, states) -> float:

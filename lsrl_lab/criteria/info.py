@@ -96,6 +96,15 @@ class Info(Criterion):
             growth = float(np.exp(v - ref))
         return Decision(doubled(v, ref, self.statistic) or (new and self.new_bucket_switch), statistic=growth)
 
+    _STATE = ("matrices", "value", "reference", "seen_at", "switches")
+
+    def state_dict(self) -> dict:
+        return {name: getattr(self, name) for name in self._STATE}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in self._STATE:
+            setattr(self, name, state[name])
+
     def decide(self, t: StepInfo) -> Decision:
         return self.observe_psi(t.h, self.psi(t.obs, t.action))
 

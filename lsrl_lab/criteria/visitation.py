@@ -46,6 +46,12 @@ class Visitation(Criterion):
             return self.hash.key(obs), int(action)
         return self.hash.key(np.concatenate([np.ravel(obs), np.ravel(action)]))
 
+    def state_dict(self) -> dict:
+        return {"counts": self.counts.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.counts.load_state_dict(state["counts"])
+
     def decide(self, t: StepInfo) -> Decision:
         n = self.counts.visit(self.key(t.obs, t.action))
         return Decision(is_power_of(n, self.eta), statistic=float(n))

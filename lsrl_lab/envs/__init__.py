@@ -11,6 +11,7 @@ Importing lsrl_lab registers `gymnasium.make("lsrl_lab/GYMIC-v0")`.
 from __future__ import annotations
 
 import gymnasium
+import numpy as np
 
 from ..errors import LsrlError
 from ..names import close_matches, name_key
@@ -104,6 +105,55 @@ def _mujoco(task, evaluation):
 
 
 FACTORIES = {"gymic": _gymic, "atari": _atari, "mujoco": _mujoco}
+
+
+def _mujoco_state(env, state: dict | None = None):
+    """Get (state=None) or set MuJoCo's integration state (qpos, qvel, act, warm start, time), the env's
+    RNG and the Gymnasium wrappers' counters of a gymnasium.make'd task."""
+    import mujoco
+    core, spec = env.unwrapped, mujoco.mjtState.mjSTATE_INTEGRATION
+    wrappers = []
+    w = env
+    while w is not core:
+        wrappers.append(w)
+        w = w.env
+    if state is None:
+        physics = np.empty(mujoco.mj_stateSize(core.model, spec))
+        mujoco.mj_getState(core.model, core.data, physics, spec)
+        return {"physics": physics, "rng": core.np_random.bit_generator.state,
+                "wrappers": {type(w).__name__: {k: v for k, v in vars(w).items() if k in _WRAPPER_COUNTERS}
+                             for w in wrappers}}
+    mujoco.mj_setState(core.model, core.data, state["physics"], spec)
+    core.np_random.bit_generator.state = state["rng"]
+    for w in wrappers:
+        for name, value in state["wrappers"].get(type(w).__name__, {}).items():
+            setattr(w, name, value)
+    return None
+
+
+_WRAPPER_COUNTERS = ("_elapsed_steps", "_has_reset")  # TimeLimit, OrderEnforcing
+
+
+def env_state(env) -> dict:
+    """The whole state of a training env from make_env, so that a resumed run continues it bit for bit.
+
+    GYMIC and Atari envs say it themselves (`get_state`); MuJoCo tasks through MuJoCo's own state
+    functions. Any other env cannot be checkpointed: run it with checkpoint_every=0.
+    """
+    if hasattr(env, "get_state"):
+        return env.get_state()
+    if type(env.unwrapped).__module__.startswith("gymnasium.envs.mujoco"):
+        return _mujoco_state(env)
+    raise LsrlError(f"cannot checkpoint an env of type {type(env.unwrapped).__name__} (only GYMIC, Atari and "
+                    f"MuJoCo envs can be captured); set checkpoint_every=0")
+
+
+def set_env_state(env, state: dict) -> None:
+    """Restore `env_state(env)` into an env made by the same make_env call."""
+    if hasattr(env, "set_state"):
+        env.set_state(state)
+    else:
+        _mujoco_state(env, state)
 
 
 def make_env(name: str, evaluation: bool = False):

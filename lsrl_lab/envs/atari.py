@@ -83,6 +83,24 @@ class LifeLossAndFireReset(gymnasium.Wrapper):
         """The ALE interface underneath (frame counters, lives, settings)."""
         return self.env.unwrapped.ale
 
+    def get_state(self) -> dict:
+        """The emulator (RAM, frame counters, its RNG), the no-op RNG, the max-pool buffer, the life
+        counters: what a checkpoint needs to continue the game bit for bit."""
+        pre, core = self.env, self.env.unwrapped
+        return {"ale": core.ale.cloneState(include_rng=True).serialize(), "rng": core.np_random.bit_generator.state,
+                "obs_buffer": [b.copy() for b in pre.obs_buffer], "pre_lives": pre.lives,
+                "pre_game_over": pre.game_over, "lives": self.lives, "life_lost": self.life_lost}
+
+    def set_state(self, state: dict) -> None:
+        import ale_py
+        pre, core = self.env, self.env.unwrapped
+        core.ale.restoreState(ale_py.ALEState(state["ale"]))
+        core.np_random.bit_generator.state = state["rng"]
+        for buf, saved in zip(pre.obs_buffer, state["obs_buffer"]):
+            buf[...] = saved
+        pre.lives, pre.game_over = int(state["pre_lives"]), bool(state["pre_game_over"])
+        self.lives, self.life_lost = int(state["lives"]), bool(state["life_lost"])
+
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         lives = info["lives"]

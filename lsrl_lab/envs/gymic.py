@@ -297,6 +297,16 @@ class GymicEnv(gymnasium.Env):
                 "frailty": self._frail, "resistant": self._clear > 0.9, "map": self._map(),
                 "severity": self.severity}
 
+    def get_state(self) -> dict:
+        """The whole simulator state (latent patient, noise blocks, counters, RNG), for a checkpoint."""
+        own = {k: v for k, v in vars(self).items() if k.startswith("_") and not k.startswith("_np_random")}
+        return {"own": own, "rng": self.np_random.bit_generator.state}
+
+    def set_state(self, state: dict) -> None:
+        for name, value in state["own"].items():
+            setattr(self, name, value)
+        self.np_random.bit_generator.state = state["rng"]
+
     def _map(self) -> float:
         v = self._vol
         if v < 0.0:
