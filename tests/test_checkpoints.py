@@ -1,0 +1,177 @@
+"""Checkpoint and resume inside a run (lsrl_lab/checkpoint.py, loop.snapshot / restore; docs/checkpoints.md).
+
+The contract: a run killed with SIGKILL at an arbitrary step (a subprocess, killed by its PID once it has
+written a checkpoint) and resumed ends bit-identical to an uninterrupted run of the same seed: switch
+log, evaluation curve, training returns, trace and final network weights; for GYMIC, Pong and Hopper
+under none, feature, visitation and info.
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from conftest import assert_same_run
+
+import lsrl_lab
+from lsrl_lab import checkpoint
+from lsrl_lab.checkpoint import CheckpointError, Checkpoints
+from lsrl_lab.errors import LsrlError
+from lsrl_lab.runs import checkpoint_folder, run_name
+
+# smoke budgets, shortened where a run is slow; a checkpoint every `every` env steps
+DOMAINS = {
+    "gymic": dict(env="gymic", every=300, extra={}),
+    "atari": dict(env="atari:Pong", every=100, extra=dict(total_steps=400)),
+    "mujoco": dict(env="mujoco:Hopper", every=150, extra=dict(total_steps=1_000)),
+}
+
+
+def _config(domain, criterion):
+    d = DOMAINS[domain]
+    return lsrl_lab.make_config(d["env"], criterion, preset="smoke", checkpoint_every=d["every"], **d["extra"])
+
+
+def _final_state(run_dir):
+    (path,) = checkpoint_folder(run_dir).glob("ckpt-*.npz")
+    return checkpoint.load(path)[0]
+
+
+def _same_tensors(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+
+
+def _kill_after_a_checkpoint(config, run_dir, seconds_after: float):
+    """Train in a subprocess and SIGKILL it `seconds_after` its first checkpoint appears."""
+    args = [sys.executable, "-c", "import sys, lsrl_lab, json; "
+            "cfg = lsrl_lab.Config.from_dict(json.loads(sys.argv[1])); lsrl_lab.train(cfg, sys.argv[2], progress=False)",
+            __import__("json").dumps(config.to_dict()), str(run_dir)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=run_dir.parent)
+    folder, deadline = checkpoint_folder(run_dir), time.time() + 120
+    while not list(folder.glob("ckpt-*.npz")) and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(seconds_after)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    return proc.returncode
+
+
+@pytest.mark.parametrize("criterion", ["none", "feature", "visitation", "info"])
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_sigkill_then_resume_is_bit_identical(domain, criterion, tmp_path):
+    config = _config(domain, criterion)
+    reference = lsrl_lab.train(config, tmp_path / "ref", progress=False, keep_checkpoint=True)
+    rng = np.random.default_rng(abs(hash((domain, criterion))) % 2**32)
+    rc = _kill_after_a_checkpoint(config, tmp_path / "run", float(rng.uniform(0.0, 0.4)))
+    assert rc == -signal.SIGKILL, "the run finished before it could be killed: lengthen it"
+    assert not (tmp_path / "run").exists() and list(checkpoint_folder(tmp_path / "run").glob("ckpt-*.npz"))
+    resumed = lsrl_lab.train(config, tmp_path / "run", progress=False, resume=True, keep_checkpoint=True)
+    assert_same_run(reference, resumed)
+    assert resumed.updates == reference.updates
+    a, b = _final_state(tmp_path / "ref"), _final_state(tmp_path / "run")
+    for net in ("online", "deployed"):
+        _same_tensors(a["agent"][net], b["agent"][net])
+
+
+# --- the file format and its failure modes ---------------------------------------------------------------
+
+def test_round_trip_keeps_types_and_bits(tmp_path):
+    state = {"ints": {3: 1.5, 7: float("inf")}, "pair": (1, "a"), "big": 2**127 + 5, "nan": float("nan"),
+             "array": np.arange(6, dtype=np.uint8).reshape(2, 3), "tensor": torch.tensor([0.1, -2.0]),
+             "bytes": b"\x00\xffALE", "nested": [{"step": torch.tensor(3.0)}, None, True]}
+    checkpoint.save(tmp_path / "c.npz", state, {"step": 1})
+    back, meta = checkpoint.load(tmp_path / "c.npz")
+    assert meta["step"] == 1 and back["ints"] == {3: 1.5, 7: float("inf")} and back["pair"] == (1, "a")
+    assert back["big"] == 2**127 + 5 and math.isnan(back["nan"]) and back["bytes"] == b"\x00\xffALE"
+    assert back["array"].dtype == np.uint8 and np.array_equal(back["array"], state["array"])
+    assert torch.equal(back["tensor"], state["tensor"]) and torch.equal(back["nested"][0]["step"], torch.tensor(3.0))
+    assert back["nested"][1:] == [None, True]
+    with pytest.raises(TypeError, match="cannot checkpoint a object"):
+        checkpoint.save(tmp_path / "d.npz", {"x": object()}, {})
+
+
+def _two_checkpoints(tmp_path):
+    ck = Checkpoints(tmp_path / "ck", every=10, config={"a": 1})
+    ck.save(10, {"v": 1})
+    first = ck.files()[0]
+    saved = first.read_bytes()
+    ck.save(20, {"v": 2})
+    assert [p.name for p in ck.files()] == ["ckpt-000000000020.npz"]   # the older one goes once the new is complete
+    first.write_bytes(saved)                                           # as if a crash had kept it
+    return ck
+
+
+def test_a_corrupt_newest_checkpoint_falls_back_to_the_previous(tmp_path):
+    ck = _two_checkpoints(tmp_path)
+    newest = ck.files()[0]
+    newest.write_bytes(newest.read_bytes()[:100])                      # truncated
+    with pytest.warns(RuntimeWarning, match=f"checkpoint {newest} is corrupt or truncated"):
+        assert ck.latest() == (10, {"v": 1})
+
+
+def test_only_a_corrupt_checkpoint_is_one_clear_error(tmp_path):
+    ck = Checkpoints(tmp_path / "ck", every=10, config={"a": 1})
+    path = ck.save(10, {"v": 1})
+    path.write_bytes(b"garbage")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(CheckpointError, match=f"checkpoint {path} is corrupt"):
+            ck.latest()
+
+
+def test_a_checkpoint_of_another_config_is_refused(tmp_path):
+    Checkpoints(tmp_path / "ck", every=10, config={"a": 1}).save(10, {"v": 1})
+    with pytest.raises(CheckpointError, match="another config"):
+        Checkpoints(tmp_path / "ck", every=10, config={"a": 2}).latest()
+
+
+def test_a_partial_write_is_never_read(tmp_path):
+    ck = Checkpoints(tmp_path / "ck", every=10, config={})
+    ck.save(10, {"v": 1})
+    (ck.folder / "ckpt-000000000020.npz.partial").write_bytes(b"half")
+    assert ck.latest() == (10, {"v": 1})
+    ck.clear()
+    assert not ck.folder.exists()
+
+
+# --- train(): resume, overwrite, cleanup ----------------------------------------------------------------
+
+def test_checkpoints_are_removed_when_the_run_is_written(tmp_path):
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=600, learning_starts=200,
+                               checkpoint_every=200)
+    lsrl_lab.train(cfg, tmp_path / "run", progress=False)
+    assert (tmp_path / "run" / "summary.json").is_file() and not checkpoint_folder(tmp_path / "run").exists()
+
+
+def test_an_existing_run_is_never_replaced_silently(tmp_path):
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=600, learning_starts=200)
+    first = lsrl_lab.train(cfg, tmp_path / "run", progress=False)
+    with pytest.raises(LsrlError, match="exists already.*--resume.*--overwrite"):
+        lsrl_lab.train(cfg, tmp_path / "run", progress=False)
+    kept = lsrl_lab.train(cfg, tmp_path / "run", progress=False, resume=True)     # loaded, not retrained
+    assert kept.wall_time == pytest.approx(first.wall_time, abs=0.01)
+    again = lsrl_lab.train(cfg, tmp_path / "run", progress=False, overwrite=True)
+    assert_same_run(first, again)
+
+
+def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
+    run_dir = tmp_path / run_name(cfg)
+    os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@700"
+    try:
+        with pytest.raises(RuntimeError, match="fault injected"):
+            lsrl_lab.train(cfg, run_dir, progress=False)
+    finally:
+        del os.environ["LSRL_FAULT"]
+    other = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300, n=50)
+    with pytest.raises(LsrlError, match="another config"):
+        lsrl_lab.train(other, run_dir, progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
