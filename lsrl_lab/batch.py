@@ -73,8 +73,8 @@ def _refuse_existing(configs: list[Config], dirs: list, resume: bool, overwrite:
         return
     taken = [d for d in dirs if d.exists() or checkpoint_folder(d).exists()]
     if taken:
-        raise LsrlError(f"{len(taken)} run folder(s) or checkpoints exist already (e.g. {taken[0]}); pass --resume "
-                        f"(resume=True) to keep them or --overwrite (overwrite=True) to train them again")
+        raise LsrlError(f"{len(taken)} run folder(s) or checkpoints exist already, e.g. {taken[0]} (pass --resume "
+                        f"to keep them, or --overwrite to train them again)")
 
 
 def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
@@ -88,7 +88,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     end with every finished result. Ctrl-C stops the batch at once (`Interrupted`); workers also exit
     when the parent process dies.
     """
-    require(is_count(jobs), f"jobs must be >= 1 (runs at a time, --jobs), got {jobs!r}")
+    require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
     _refuse_existing(configs, dirs, resume, overwrite)
     results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
@@ -155,8 +155,11 @@ def for_criterion(criterion: str, overrides: dict) -> dict:
 def configs_for(envs: Sequence[str], criteria: Sequence[str], preset: str, seeds: Sequence[int],
                 overrides: dict | None = None) -> list[Config]:
     """Every env x criterion x seed config, in that order; shared overrides go where they apply."""
-    if not envs or not criteria or not seeds:
-        raise LsrlError("a batch needs at least one env, one criterion and one seed")
+    for what, items, example in (("env", envs, "gymic"), ("criterion", criteria, "none,feature"),
+                                 ("seed", seeds, "0 1 2")):
+        require(len(items) > 0, f"no {what} given (e.g. {example})")
+        twice = sorted({str(x) for x in items if list(items).count(x) > 1})
+        require(not twice, f"{what} {', '.join(twice)} is listed twice (each run once: drop the repeat)")
     overrides = overrides or {}
     return [make_config(e, c, preset=preset, seed=s, **for_criterion(c, overrides))
             for e in envs for c in criteria for s in seeds]
@@ -211,7 +214,7 @@ def plan_benchmark(domain: str, *, envs: Sequence[str] | None = None, criteria: 
     """Every env x criterion x seed of a domain, the K-th of N slices of it, and what is not finished yet."""
     k, n = shard
     if not (n >= 1 and 0 <= k < n):
-        raise LsrlError(f"shard K/N needs 0 <= K < N, got {k}/{n}")
+        raise LsrlError(f"shard K/N needs 0 <= K < N, got {k}/{n} (e.g. --shard 0/4 for the first of four machines)")
     names = domain_envs(domain, envs)
     crits = list(criteria or criteria_registry.available())
     configs = configs_for(names, crits, preset, seeds, overrides)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 from .errors import LsrlError
@@ -32,17 +33,24 @@ def _overrides(pairs) -> dict:
     out = {}
     for pair in pairs or []:
         if "=" not in pair:
-            raise LsrlError(f"--set takes name=value, got {pair!r}")
+            raise LsrlError(f"--set takes name=value, got {pair!r} (e.g. --set sigma_f=0.98)")
         name, value = pair.split("=", 1)
         out[name.strip()] = _value(value.strip())
     return out
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the package's one-line errors: `lsrl-lab: error: <what> (<how to fix>)`, exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"lsrl-lab: error: {message} (see `{self.prog} --help`)\n")  # one line, no usage block
+
+
 def _parser() -> argparse.ArgumentParser:
     from . import criteria
-    p = argparse.ArgumentParser(prog="lsrl-lab", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    common = argparse.ArgumentParser(add_help=False)
+    p = _Parser(prog="lsrl-lab", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    common = _Parser(add_help=False)
     common.add_argument("--env", default="gymic", help="environment: gymic, atari:<Game> (e.g. atari:Pong) or mujoco:<Task> (e.g. mujoco:Hopper); default gymic")
     common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
                         help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000")
@@ -95,11 +103,27 @@ def _names(text: str) -> list[str]:
     return [n.strip() for n in text.split(",") if n.strip()]
 
 
+def _out_dir(text: str | None, default: str) -> Path:
+    """The results folder, checked before any work: not a file, its parent there, writable."""
+    out = Path(text or default)
+    if out.exists() and not out.is_dir():
+        raise LsrlError(f"--out {out} is a file (give a folder)")
+    parent = out if out.is_dir() else out.parent
+    if text is not None and not parent.is_dir():
+        raise LsrlError(f"--out {out}: its parent folder {parent} does not exist (create it first, or pick another)")
+    probe = parent if parent.is_dir() else next(p for p in out.parents if p.is_dir())
+    try:
+        tempfile.TemporaryFile(dir=probe).close()
+    except OSError as e:
+        raise LsrlError(f"--out {out} is not writable ({e.strerror}; pick a folder you can write to)") from None
+    return out
+
+
 def cmd_run(args) -> int:
     from .config import make_config
     from .runs import run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
-    run_dir = Path(args.out) / run_name(cfg)
+    run_dir = _out_dir(args.out, "runs") / run_name(cfg)
     result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
@@ -114,7 +138,7 @@ def cmd_compare(args) -> int:
     from .results import format_table, summarize
     names = _names(args.criteria)
     configs = configs_for([args.env], names, args.preset, args.seeds, _overrides(args.set))
-    out = Path(args.out or f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
+    out = _out_dir(args.out, f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
     failed = None
     try:
         results = compare(configs, out, jobs=args.jobs, resume=args.resume, overwrite=args.overwrite)
@@ -149,7 +173,7 @@ def _shard(text: str) -> tuple[int, int]:
     try:
         k, n = (int(x) for x in text.split("/"))
     except ValueError:
-        raise LsrlError(f"--shard takes K/N with integers, e.g. 0/4; got {text!r}") from None
+        raise LsrlError(f"--shard takes K/N with integers, got {text!r} (e.g. --shard 0/4)") from None
     return k, n
 
 
@@ -158,7 +182,8 @@ def cmd_benchmark(args) -> int:
     from .runs import run_name
     report = benchmark(args.domain, envs=_names(args.envs) if args.envs else None,
                        criteria=_names(args.criteria), preset=args.preset, seeds=args.seeds,
-                       shard=_shard(args.shard), out=args.out, overrides=_overrides(args.set),
+                       shard=_shard(args.shard), out=_out_dir(args.out, f"runs/benchmark-{args.domain}-{args.preset}"),
+                       overrides=_overrides(args.set),
                        jobs=args.jobs, dry_run=args.dry_run)
     plan = report.plan
     envs, crits, seeds = plan.shape
@@ -191,7 +216,10 @@ def cmd_exercises(args) -> int:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as e:  # --help (0) or a one-line usage error (2), already printed
+        return int(e.code or 0)
     try:
         commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises}
         return commands[args.command](args)

@@ -26,9 +26,12 @@ from . import criteria
 from .agents.rainbow import RainbowConfig
 from .agents.sac import SACConfig
 from .envs import canonical_env, domain_of
-from .errors import LsrlError, is_count, require
+from .errors import LsrlError, check_types, is_count, require
+
+MAX_SEED = 2**32 - 1  # numpy and torch seeds are unsigned 32-bit here
 
 AGENT_CONFIGS = {"rainbow": RainbowConfig, "sac": SACConfig}
+ACTION_KIND = {"rainbow": "discrete", "sac": "continuous"}
 DOMAIN_AGENT = {"gymic": "rainbow", "atari": "rainbow", "mujoco": "sac"}  # discrete vs continuous actions
 
 
@@ -50,7 +53,7 @@ class RunSettings:
             value = getattr(self, name)
             require(is_count(value), f"{name} must be a positive integer, got {value!r}")
         require(is_count(self.checkpoint_every, 0),
-                f"checkpoint_every must be an integer >= 0 env steps (0: no checkpoints), got {self.checkpoint_every!r}")
+                f"checkpoint_every must be an integer >= 0 env steps, got {self.checkpoint_every!r} (0 turns them off)")
 
 
 @dataclass(frozen=True)
@@ -148,7 +151,13 @@ class Config:
     """Parameters of the criterion by name (values that differ from its field defaults)."""
 
     def __post_init__(self):
-        criteria.make(self.criterion, **self.criterion_params)  # validates names and ranges
+        require(is_count(self.seed, 0) and self.seed <= MAX_SEED,
+                f"seed must be an integer from 0 to {MAX_SEED}, got {self.seed!r} (e.g. --seed 0)")
+        require(self.agent.learning_starts < self.run.total_steps,
+                f"learning_starts ({self.agent.learning_starts}) must be below total_steps ({self.run.total_steps}) "
+                f"env steps (else the run never learns; lower learning_starts or raise total_steps)")
+        criteria.get(self.criterion).check_action_kind(self.criterion_params, ACTION_KIND[self.algo])
+        criteria.make(self.criterion, **self.criterion_params)  # validates names, types and ranges
 
     @property
     def total_steps(self) -> int:
@@ -183,9 +192,9 @@ def _unknown(name: str, criterion: str, agent_fields, crit_fields) -> LsrlError:
     owners = [c for c in criteria.available() if name in criteria.parameters(c)]
     hint = (f"; {name!r} is a parameter of criterion {', '.join(map(repr, owners))}, not {criterion!r}"
             if owners else "")
-    return LsrlError(f"unknown config field {name!r}{hint}. Valid fields: run: {', '.join(RUN_FIELDS)}; "
+    return LsrlError(f"unknown config field {name!r}{hint} (valid fields: run: {', '.join(RUN_FIELDS)}; "
                      f"agent: {', '.join(sorted(agent_fields))}; criterion {criterion!r}: "
-                     f"{', '.join(sorted(crit_fields)) or 'none'}")
+                     f"{', '.join(sorted(crit_fields)) or 'none'})")
 
 
 def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "paper", seed: int = 0,
@@ -196,7 +205,7 @@ def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "p
     cls = criteria.get(criterion)
     presets = PRESETS[domain]
     if preset not in presets:
-        raise LsrlError(f"unknown preset {preset!r} for env {env!r}; choose one of {', '.join(presets)}")
+        raise LsrlError(f"unknown preset {preset!r} for env {env!r} (choose one of {', '.join(presets)})")
     chosen = presets[preset]
     agent_fields = {f.name for f in dataclasses.fields(chosen.agent)}
     crit_fields = set(criteria.parameters(criterion))
@@ -207,9 +216,8 @@ def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "p
         if layer is None:
             raise _unknown(name, criterion, agent_fields, crit_fields)
         layer[name] = value
-    try:
-        agent_config = dataclasses.replace(chosen.agent, **agent)
-    except TypeError as e:
-        raise LsrlError(f"bad agent setting: {e}") from None
-    return Config(env=env, criterion=criterion, seed=int(seed), preset=preset, algo=DOMAIN_AGENT[domain],
-                  run=dataclasses.replace(chosen.run, **run), agent=agent_config, criterion_params=crit)
+    check_types(RunSettings, run)
+    check_types(type(chosen.agent), agent)
+    return Config(env=env, criterion=criterion, seed=seed, preset=preset, algo=DOMAIN_AGENT[domain],
+                  run=dataclasses.replace(chosen.run, **run), agent=dataclasses.replace(chosen.agent, **agent),
+                  criterion_params=crit)

@@ -21,3 +21,33 @@ def require(ok: bool, message: str) -> None:
 def is_count(value, minimum: int = 1) -> bool:
     """An integer (not a bool, not 2.5) of at least `minimum`: env steps, states, timesteps, units."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= minimum
+
+
+def check_types(cls, values: dict) -> None:
+    """Each value must have the type its dataclass field of `cls` declares (int, float, str or bool).
+
+    Runs before the dataclass is built, so a misspelt value ("high" for a threshold, 1000.7 env steps)
+    is one clear error instead of a TypeError deep inside a check.
+    """
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    for name, value in values.items():
+        kind = hints.get(name)
+        if kind is bool:
+            ok, what = isinstance(value, (bool, np.bool_)), "true or false"
+        elif kind is int:
+            ok, what = is_count(value, minimum=-(2**63)), "an integer"
+        elif kind is float:
+            ok, what = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool), "a number"
+        elif kind is str:
+            ok, what = isinstance(value, str), "a name"
+        else:
+            continue
+        require(ok, f"{name} must be {what}, got {value!r} (e.g. --set {name}={_example(cls, name)})")
+
+
+def _example(cls, name: str):
+    import dataclasses
+    default = next((f.default for f in dataclasses.fields(cls) if f.name == name), None)
+    return str(default).lower() if isinstance(default, bool) else default

@@ -204,11 +204,11 @@ def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resu
             checkpoints.clear()
         return checkpoints
     if run_dir is not None and Path(run_dir).exists():
-        raise LsrlError(f"run folder {run_dir} exists already; pass --resume (resume=True) to keep it, or "
-                        f"--overwrite (overwrite=True) to train it again")
+        raise LsrlError(f"run folder {run_dir} exists already (pass --resume to keep it, or --overwrite to "
+                        f"train it again)")
     if checkpoints is not None and checkpoints.files():
-        raise LsrlError(f"{checkpoints.folder} holds a checkpoint of this run; pass --resume (resume=True) to "
-                        f"continue it, or --overwrite (overwrite=True) to start over")
+        raise LsrlError(f"{checkpoints.folder} holds a checkpoint of this run (pass --resume to continue it, or "
+                        f"--overwrite to start over)")
     return checkpoints
 
 
@@ -249,9 +249,11 @@ def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
     """Write the run folder atomically: built beside the target, renamed into place when complete."""
     final = Path(run_dir)
     final.parent.mkdir(parents=True, exist_ok=True)
+    for stale in [*final.parent.glob(f".{final.name}.partial-*"), *final.parent.glob(f".{final.name}.old-*")]:
+        shutil.rmtree(stale, ignore_errors=True)  # left by a save that crashed
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
     try:
-        files = {
+        data = {
             "config.json": json.dumps({"config": result.config.to_dict(), "versions": result.versions},
                                       indent=2),
             "eval_curve.csv": _csv_text(["step", "mean_return"],
@@ -261,9 +263,12 @@ def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
             "switches.csv": _csv_text(["step", "forced", "statistic"],
                                       zip(result.switch_steps.tolist(), result.switch_forced.astype(int).tolist(),
                                           ["" if np.isnan(s) else s for s in result.switch_statistic])),
-            "summary.json": json.dumps(result.summary(), indent=2),
         }
-        for name, text in files.items():
+        # row counts and checksums, so that a truncated or edited file is caught when it is read back
+        files = {name: {"rows": text.count("\n") - 1, "sha256": hashlib.sha256(text.encode()).hexdigest()}
+                 for name, text in data.items() if name.endswith(".csv")}
+        data["summary.json"] = json.dumps({**result.summary(), "files": files}, indent=2)
+        for name, text in data.items():
             (tmp / name).write_text(text)
         np.savez_compressed(tmp / "trace.npz", step=result.trace[:, 0].astype(np.int64),
                             statistic=result.trace[:, 1])
@@ -309,6 +314,11 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as e:
         raise LsrlError(f"run folder {d} is incomplete or corrupt ({type(e).__name__}: {e}); "
                         f"delete it and rerun that run") from None
+    for name, expected in summary.get("files", {}).items():
+        text = (d / name).read_text()
+        if hashlib.sha256(text.encode()).hexdigest() != expected["sha256"]:
+            raise LsrlError(f"run folder {d}: {name} has {text.count(chr(10)) - 1} rows where {expected['rows']} "
+                            f"were written, or was edited (its checksum differs); delete the folder and rerun that run")
     if result.switching_cost != summary.get("switching_cost"):
         raise LsrlError(f"run folder {d} is inconsistent (switches.csv disagrees with summary.json); "
                         f"delete it and rerun that run")

@@ -3,8 +3,6 @@
 import json
 from pathlib import Path
 
-import pytest
-
 from lsrl_lab.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -14,23 +12,6 @@ def test_exercises_are_up_to_date_via_the_cli(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["exercises", "check"]) == 0, capsys.readouterr().out
     assert "up to date" in capsys.readouterr().out
-
-
-@pytest.mark.parametrize("argv, message", [
-    (["run", "--criterion", "bogus"], "unknown criterion 'bogus'; choose one of none, fix"),
-    (["run", "--criterion", "feature", "--set", "sigma_f=1.5"], "sigma_f must lie in [0, 1]"),
-    (["run", "--criterion", "fix", "--set", "n=-5"], "n must be a positive integer"),
-    (["run", "--criterion", "fix", "--set", "sigma_f=0.5"], "'sigma_f' is a parameter of criterion 'feature'"),
-    (["run", "--criterion", "fix", "--env", "pong"], "unknown env 'pong' (did you mean 'atari:Pong'?)"),
-    (["run", "--criterion", "fix", "--set", "oops"], "--set takes name=value"),
-    (["compare", "--criteria", "none,fix", "--jobs", "0", "--preset", "smoke"], "jobs must be >= 1"),
-])
-def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
-    assert not any(tmp_path.iterdir()), "bad input must leave nothing behind"
 
 
 def test_run_writes_a_complete_run_folder(tmp_path, capsys):

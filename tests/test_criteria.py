@@ -453,7 +453,7 @@ def test_registry_names_in_paper_order():
 
 def test_registry_make_and_errors():
     assert criteria.make("feature", sigma_f=0.9).sigma_f == 0.9
-    with pytest.raises(LsrlError, match="unknown criterion 'bogus'; choose one of none, fix, policy"):
+    with pytest.raises(LsrlError, match=r"unknown criterion .bogus. \(choose one of none, fix, policy"):
         criteria.make("bogus")
     with pytest.raises(LsrlError) as e:
         criteria.make("fix", sigma_f=0.9)

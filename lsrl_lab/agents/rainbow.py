@@ -84,6 +84,11 @@ class RainbowConfig:
         require(self.v_min < self.v_max, f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
         require(0 <= self.beta_start <= 1, f"beta_start must lie in [0, 1], got {self.beta_start}")
         require(self.lr > 0 and self.bonus >= 0, "lr must be positive and bonus non-negative")
+        require(0 < self.gamma <= 1, f"gamma must lie in (0, 1], got {self.gamma} (the paper's is 0.99)")
+        window = self.minibatch_size + self.multi_step + self.stack
+        require(self.replay_capacity >= window,
+                f"replay_capacity ({self.replay_capacity}) must hold one batch plus the n-step window and a stack "
+                f"(at least {window} entries)")
 
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent updates: every replay_period steps after learning_starts."""

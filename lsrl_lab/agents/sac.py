@@ -84,11 +84,13 @@ class SACConfig:
             require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
         require(is_count(self.learning_starts, 0),
                 f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
-        require(self.replay_capacity > self.stack + 1,
-                f"replay_capacity ({self.replay_capacity}) must exceed stack + 1 = {self.stack + 1}")
+        window = self.minibatch_size + 1 + self.stack
+        require(self.replay_capacity >= window,
+                f"replay_capacity ({self.replay_capacity}) must hold one batch plus a transition and a stack "
+                f"(at least {window} entries)")
         require(self.lr > 0, f"lr must be positive, got {self.lr}")
         require(self.alpha >= 0, f"alpha (the temperature) must be >= 0, got {self.alpha}")
-        require(0 <= self.gamma <= 1, f"gamma must lie in [0, 1], got {self.gamma}")
+        require(0 < self.gamma <= 1, f"gamma must lie in (0, 1], got {self.gamma} (the paper's is 0.99)")
         require(0 < self.tau <= 1, f"tau must lie in (0, 1], got {self.tau}")
         require(self.log_std_min < self.log_std_max,
                 f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")

@@ -90,6 +90,10 @@ class Criterion(abc.ABC):
         self.rng = rng
 
     @classmethod
+    def check_action_kind(cls, params: Mapping[str, Any], action_kind: str) -> None:
+        """Refuse, when the config is built, parameters that make no sense for this kind of action space."""
+
+    @classmethod
     def display_label(cls, params: Mapping[str, Any]) -> str:
         """The label of a run with these parameters (FIX_n overrides it to show n)."""
         return cls.label

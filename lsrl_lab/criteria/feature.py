@@ -42,7 +42,8 @@ class Feature(BatchCriterion):
 
     def __post_init__(self):
         super().__post_init__()
-        require(0.0 <= self.sigma_f <= 1.0, f"sigma_f must lie in [0, 1], got {self.sigma_f}")
+        require(0.0 <= self.sigma_f <= 1.0, f"sigma_f must lie in [0, 1], got {self.sigma_f} "
+                                             f"(a cosine similarity; the paper uses 0.97 to 0.98)")
         require(self.layer in FEATURE_LAYERS, f"layer must be one of {FEATURE_LAYERS}, got {self.layer!r}")
 
     def statistic(self, states) -> float:

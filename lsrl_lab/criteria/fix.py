@@ -22,7 +22,7 @@ class Fix(Criterion):
     """Switching interval, in env steps."""
 
     def __post_init__(self):
-        require(is_count(self.n), f"n must be a positive integer number of env steps, got {self.n!r}")
+        require(is_count(self.n), f"n must be a positive integer number of env steps, got {self.n!r} (e.g. n=1000)")
 
     @classmethod
     def display_label(cls, params) -> str:

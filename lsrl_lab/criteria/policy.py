@@ -49,6 +49,13 @@ class Policy(BatchCriterion):
         super().__post_init__()
         require(self.sigma_p >= 0, f"sigma_p must be >= 0, got {self.sigma_p}")
 
+    @classmethod
+    def check_action_kind(cls, params, action_kind: str) -> None:
+        sigma_p = params.get("sigma_p", cls.sigma_p)
+        require(action_kind == "continuous" or not isinstance(sigma_p, (int, float)) or sigma_p <= 1,
+                f"sigma_p is a mismatch ratio for discrete actions and must lie in [0, 1], got {sigma_p} "
+                f"(a KL threshold above 1 fits only the MuJoCo tasks)")
+
     def bind(self, view, rng) -> None:
         super().bind(view, rng)
         require(view.action_kind == "continuous" or self.sigma_p <= 1,

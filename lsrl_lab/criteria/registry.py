@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ..errors import LsrlError
+from ..errors import LsrlError, check_types
 
 REGISTRY: dict[str, type] = {}
 DESCRIBED = ("name", "label", "order")  # what every criterion class must say about itself
@@ -36,7 +36,7 @@ def available() -> list[str]:
 
 def get(name: str) -> type:
     if name not in REGISTRY:
-        raise LsrlError(f"unknown criterion {name!r}; choose one of {', '.join(available())}")
+        raise LsrlError(f"unknown criterion {name!r} (choose one of {', '.join(available())})")
     return REGISTRY[name]
 
 
@@ -57,6 +57,7 @@ def make(name: str, **params):
     unknown = sorted(set(params) - set(valid))
     if unknown:
         listed = ", ".join(valid) or "none"
-        raise LsrlError(f"criterion {name!r} has no parameter {', '.join(map(repr, unknown))}; "
-                        f"its parameters are: {listed}")
+        raise LsrlError(f"criterion {name!r} has no parameter {', '.join(map(repr, unknown))} "
+                        f"(its parameters are: {listed})")
+    check_types(cls, params)
     return cls(**params)

@@ -21,7 +21,7 @@ if GYMIC_ID not in gymnasium.registry:
     gymnasium.register(id=GYMIC_ID, entry_point="lsrl_lab.envs.gymic:GymicEnv")
 
 MUJOCO_TASKS = ("Swimmer", "HalfCheetah", "Ant", "Walker2d", "Hopper", "Humanoid")
-MUJOCO_INSTALL = 'pip install "lsrl_lab[mujoco]"'
+MUJOCO_INSTALL = 'pip install "lsrl_lab[mujoco]" (from a clone: pip install -e ".[mujoco]")'
 
 
 def _mujoco_task(task: str) -> str:
@@ -53,13 +53,13 @@ def canonical_env(name: str) -> str:
     hint = ""
     for prefix in ("atari", "mujoco"):  # a bare game or task name: say which prefix it needs
         try:
-            hint = f" (did you mean {canonical_env(f'{prefix}:{name.strip()}')!r}?)"
+            hint = f"did you mean {canonical_env(f'{prefix}:{name.strip()}')!r}? "
             break
         except LsrlError:
             pass
-    raise LsrlError(f"unknown env {name!r}{hint}; use 'gymic', 'atari:<Game>' (one of the 56 games in "
-                    f"lsrl_lab.envs.atari.GAMES, e.g. 'atari:Pong') or 'mujoco:<Task>' with Task one of "
-                    f"{', '.join(MUJOCO_TASKS)}")
+    raise LsrlError(f"unknown env {name!r} ({hint}use 'gymic', 'atari:<Game>' with one of the 56 games in "
+                    f"lsrl_lab.envs.atari.GAMES, e.g. 'atari:Pong', or 'mujoco:<Task>' with Task one of "
+                    f"{', '.join(MUJOCO_TASKS)})")
 
 
 def domain_of(name: str) -> str:

@@ -38,7 +38,7 @@ SCREEN_SIZE = 84
 MAX_FRAMES_PER_EPISODE = 108_000
 """Frames (not agent steps) after which the ALE truncates a game: 27K agent steps."""
 
-_INSTALL_HINT = 'pip install "lsrl_lab[atari]"'
+_INSTALL_HINT = 'pip install "lsrl_lab[atari]" (from a clone: pip install -e ".[atari]")'
 NOOP, FIRE = 0, 1  # action indices in every minimal action set that has FIRE
 
 
@@ -61,7 +61,7 @@ def resolve_game(name: str) -> str:
                         "lsrl_lab.envs.atari.GAMES lists all 56")
     close = close_matches(name, GAMES)
     hint = f"did you mean {', '.join(close)}? " if close else ""
-    raise LsrlError(f"unknown Atari game {name!r}; {hint}lsrl_lab.envs.atari.GAMES lists all 56")
+    raise LsrlError(f"unknown Atari game {name!r} ({hint}lsrl_lab.envs.atari.GAMES lists all 56)")
 
 
 class LifeLossAndFireReset(gymnasium.Wrapper):
