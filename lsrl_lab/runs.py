@@ -317,7 +317,7 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
     for name, expected in summary.get("files", {}).items():
         text = (d / name).read_text()
         if hashlib.sha256(text.encode()).hexdigest() != expected["sha256"]:
-            raise LsrlError(f"run folder {d}: {name} has {text.count(chr(10)) - 1} rows where {expected['rows']} "
+            raise LsrlError(f"run folder {d}: {name} has {max(len(text.splitlines()) - 1, 0)} rows where {expected['rows']} "
                             f"were written, or was edited (its checksum differs); delete the folder and rerun that run")
     if result.switching_cost != summary.get("switching_cost"):
         raise LsrlError(f"run folder {d} is inconsistent (switches.csv disagrees with summary.json); "

@@ -100,7 +100,7 @@ def test_load_runs_skips_a_corrupt_run_only_when_asked(tmp_path):
     save_run(result, tmp_path / "good")
     bad = save_run(result, tmp_path / "bad")
     (bad / "switches.csv").write_text("garbage")
-    with pytest.raises(LsrlError, match="run folder .*bad is (incomplete|inconsistent)"):
+    with pytest.raises(LsrlError, match="run folder .*bad"):
         lsrl_lab.load_runs(tmp_path)
     with pytest.warns(RuntimeWarning, match="skipped: run folder .*bad"):
         assert len(lsrl_lab.load_runs(tmp_path, strict=False)) == 1

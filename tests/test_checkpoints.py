@@ -174,3 +174,21 @@ def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
     other = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300, n=50)
     with pytest.raises(LsrlError, match="another config"):
         lsrl_lab.train(other, run_dir, progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
+
+
+def test_compare_resume_continues_an_unfinished_run_from_its_checkpoint(tmp_path):
+    from lsrl_lab.batch import RunsFailed
+    configs = [lsrl_lab.make_config("gymic", c, preset="smoke", checkpoint_every=300) for c in ("none", "fix")]
+    reference = lsrl_lab.train(configs[1], progress=False)
+    os.environ["LSRL_FAULT"] = f"{run_name(configs[1])}@1000"
+    try:
+        with pytest.raises(RunsFailed) as e:
+            lsrl_lab.compare(configs, tmp_path, progress=False)
+    finally:
+        del os.environ["LSRL_FAULT"]
+    assert e.value.results[0] is not None and e.value.results[1] is None
+    assert list(checkpoint_folder(tmp_path / run_name(configs[1])).glob("ckpt-000000000900.npz"))
+    none_run, fix_run = lsrl_lab.compare(configs, tmp_path, resume=True, progress=False)
+    assert none_run.wall_time == pytest.approx(e.value.results[0].wall_time, abs=0.01)   # loaded, not retrained
+    assert_same_run(reference, fix_run)                              # continued from step 900, bit for bit
+    assert not (tmp_path / f"{run_name(configs[1])}.failed.json").exists()

@@ -108,7 +108,7 @@ def test_the_package_agents_satisfy_the_protocols():
     from lsrl_lab.agents.rainbow import RainbowAgent, RainbowConfig
     from lsrl_lab.agents.sac import SACAgent, SACConfig
     rainbow = RainbowAgent(RainbowConfig(replay_capacity=100), (3,), num_actions=4, total_steps=10)
-    sac = SACAgent(SACConfig(replay_capacity=100), (3,), -np.ones(2), np.ones(2))
+    sac = SACAgent(SACConfig(replay_capacity=200), (3,), -np.ones(2), np.ones(2))
     # the policy layer: Rainbow's expected Q per action; SAC's [mean; log_std] of its pre-tanh Gaussian
     for agent, kind, dim, policy_width in ((rainbow, "discrete", 1, 4), (sac, "continuous", 2, 4)):
         assert isinstance(agent, Agent) and agent.action_kind == kind and agent.action_dim == dim

@@ -355,7 +355,7 @@ def test_features():
 
 
 def test_features_at_paper_size():
-    agent = SACAgent(SACConfig(replay_capacity=100, learning_starts=0), (17,), -np.ones(6), np.ones(6))
+    agent = SACAgent(SACConfig(replay_capacity=200, learning_starts=0), (17,), -np.ones(6), np.ones(6))
     assert agent.outputs("deployed", torch.randn(4, 1, 17), "encoder").shape == (4, 256)
     assert agent.obs_dim == 17 and agent.obs_shape == (1, 17) and agent.action_dim == 6
 
@@ -447,3 +447,30 @@ def test_loop_runs_sac_under_every_criterion(criterion):
     assert all(k > 50 for k in out.switches.steps)
     if criterion in ("none", "fix", "policy", "feature"):  # each of these thresholds fires at its first chance
         assert out.switches.cost > 0
+
+
+def test_initialisation_is_xavier_with_zero_biases_by_default():
+    agent = make_agent()
+    linears = [m for net in (agent.online, agent.q1, agent.q2) for m in net.modules() if isinstance(m, torch.nn.Linear)]
+    assert all(torch.count_nonzero(m.bias) == 0 for m in linears)
+    for m in linears:                                   # Xavier-uniform: |w| <= sqrt(6 / (fan_in + fan_out))
+        fan_out, fan_in = m.weight.shape
+        assert m.weight.abs().max() <= math.sqrt(6.0 / (fan_in + fan_out)) + 1e-7
+    torch_default = make_agent(init="torch")
+    assert any(torch.count_nonzero(m.bias) > 0 for m in torch_default.online.modules() if isinstance(m, torch.nn.Linear))
+    with pytest.raises(LsrlError, match="init must be"):
+        small_config(init="he")
+
+
+def test_log_prob_is_a_density_in_env_units_by_default():
+    # bounds +-0.4 on 2 dims: log pi(a_env) = log pi(tanh u) - 2 log 0.4 (the Jacobian of the scaling)
+    env_units = make_agent(low=(-0.4, -0.4), high=(0.4, 0.4))
+    assert env_units._log_scale == pytest.approx(2 * math.log(0.4), rel=1e-6)
+    assert make_agent(low=(-0.4, -0.4), high=(0.4, 0.4), log_prob="tanh")._log_scale == 0.0
+    assert make_agent()._log_scale == 0.0               # bounds of +-1: the two forms agree
+    a, b = make_agent(low=(-0.4, -0.4), high=(0.4, 0.4)), make_agent(low=(-0.4, -0.4), high=(0.4, 0.4), log_prob="tanh")
+    for agent in (a, b):
+        one_step_replay(agent, 32, np.random.default_rng(13))
+    batch = a.replay.sample(16)
+    la, lb = a.learn(batch), b.learn(batch)
+    assert la["log_prob"] == pytest.approx(lb["log_prob"] - 2 * math.log(0.4), abs=1e-4)
