@@ -27,6 +27,7 @@ from .agents.rainbow import RainbowConfig
 from .agents.sac import SACConfig
 from .envs import canonical_env, domain_of
 from .errors import LsrlError, check_types, is_count, require
+from .loop import MAX_EVAL_EPISODES, MAX_STEPS
 
 MAX_SEED = 2**32 - 1  # numpy and torch seeds are unsigned 32-bit here
 
@@ -52,6 +53,9 @@ class RunSettings:
         for name in ("total_steps", "eval_every", "eval_episodes"):
             value = getattr(self, name)
             require(is_count(value), f"{name} must be a positive integer, got {value!r}")
+        require(self.total_steps < MAX_STEPS and self.eval_episodes < MAX_EVAL_EPISODES,
+                f"total_steps must be below {MAX_STEPS:,} and eval_episodes below {MAX_EVAL_EPISODES} "
+                f"(so that every evaluation episode has a seed of its own)")
         require(is_count(self.checkpoint_every, 0),
                 f"checkpoint_every must be an integer >= 0 env steps, got {self.checkpoint_every!r} (0 turns them off)")
 
@@ -80,12 +84,13 @@ PRESETS: dict[str, dict[str, Preset]] = {
         # has clearly plateaued on this simulator. Measured: None, 2 seeds x 400K env steps, eval
         # every 10K over 100 episodes: the seed-mean return rises from 12.75 at step 0 to 14.25 at
         # 40K, then stays in [13.65, 15.0] (mean 14.6) at every eval from 60K to 400K. 100K env steps
-        # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin.
-        "paper": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=100,
+        # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin. The paper
+        # gives no evaluation schedule for GYMIC: every 2K env steps puts 5 evaluations in that window.
+        "paper": Preset(RunSettings(total_steps=100_000, eval_every=2_000, eval_episodes=100,
                                     checkpoint_every=50_000),
                         RainbowConfig(learning_starts=20_000, target_update=1_000)),
         # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
-        "quick": Preset(RunSettings(total_steps=40_000, eval_every=5_000, eval_episodes=50, checkpoint_every=10_000),
+        "quick": Preset(RunSettings(total_steps=40_000, eval_every=1_000, eval_episodes=50, checkpoint_every=10_000),
                         RainbowConfig(learning_starts=5_000, target_update=1_000, replay_capacity=100_000)),
         # Seconds per run, for tests and notebooks under CI: a short warm-up, FIX_100 and small
         # batches so that the criteria switch within 2K env steps.

@@ -45,6 +45,19 @@ class LoopResult:
     wall_time: float
 
 
+MAX_EVAL_EPISODES = 2**12  # episodes per evaluation that get seeds of their own
+MAX_STEPS = 2**28          # env steps per run that get evaluation seeds of their own
+
+
+def eval_seed(seed: int, step: int, episode: int) -> int:
+    """The seed of evaluation episode `episode` at env step `step` of training seed `seed`.
+
+    Distinct for every (seed, step, episode) with step < 2**28 and episode < 2**12, so evaluations never
+    share an episode across training seeds, steps or budgets (protocol §5).
+    """
+    return ((seed + 1) * MAX_STEPS + step) * MAX_EVAL_EPISODES + episode
+
+
 def evaluate(agent: Agent, env, episodes: int, seed: int) -> float:
     """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (protocol §5).
 
@@ -123,12 +136,11 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
-    eval_seed = 1_000_000 * (seed + 1)
     resumed = checkpoints.latest() if checkpoints is not None else None
     if resumed is None:
         frame, _ = env.reset(seed=seed)
         s = LoopState(k=0, h=0, obs=stacker.reset(frame))
-        s.curve.append((0, evaluate(agent, eval_env, eval_episodes, eval_seed)))
+        s.curve.append((0, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, 0, 0))))
     else:
         s = restore(resumed[1], agent, criterion, env, rng)
         stacker.obs[:] = s.obs
@@ -160,7 +172,7 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
         else:
             s.obs, s.h = stacker.push(frame), s.h + 1
         if k % eval_every == 0 or k == total_steps:
-            s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed + k)))
+            s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, k, 0))))
         s.k, s.wall_time = k, time.perf_counter() - start
         if checkpoints is not None and checkpoints.due(k, total_steps):
             checkpoints.save(k, snapshot(s, agent, criterion, env, rng))

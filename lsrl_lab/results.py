@@ -57,13 +57,19 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
+def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2,
+                     score: str = "raw") -> list[dict]:
     """Table 1 for a domain: per env, seed-averaged R and C; RSI per env; its average over the envs.
 
     One row per criterion with `rsi` (C-hat = the None run's measured cost) and `rsi_env_steps`
     (C-hat = K minus the warm-up), each the mean over envs, `per_env` RSI values, the envs counted
-    and the mean switching cost relative to None's. Every env needs the same criteria.
+    and the mean switching cost relative to None's. Every env needs the same criteria. On Atari,
+    `score` says on which scale RSI's reward test is taken: "raw" game scores (the default) or "hns",
+    human-normalised ones; the paper does not say, and the test is not shift-invariant, so the two can
+    differ (protocol §5).
     """
+    if score not in ("raw", "hns"):
+        raise LsrlError(f"score must be 'raw' or 'hns', got {score!r} (hns: human-normalised Atari scores)")
     by_env: dict[str, list[RunResult]] = {}
     for r in results:
         by_env.setdefault(r.config.env, []).append(r)
@@ -76,7 +82,7 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
             crits.setdefault(r.config.criterion, []).append(r)
         if reference not in crits:
             raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
-        table[env] = {c: (float(np.mean([r.final_reward for r in rs])), float(np.mean([r.switching_cost for r in rs])))
+        table[env] = {c: (_reward(env, rs, score), float(np.mean([r.switching_cost for r in rs])))
                       for c, rs in crits.items()}
         steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
     try:
@@ -92,10 +98,21 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
                "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
                "per_env": measured[crit]["per_task"]}
         if all(e.startswith("atari:") for e in table):  # Atari: R as human-normalised scores too
-            hns = metrics.hns_summary({e.partition(":")[2]: table[e][crit][0] for e in table})
+            hns = metrics.hns_summary({e.partition(":")[2]: _reward(e, by_env[e], "raw", crit) for e in table})
             row.update(hns_mean=hns["mean"], hns_median=hns["median"])
         rows.append(row)
     return rows
+
+
+def _reward(env: str, runs: list[RunResult], score: str, criterion: str | None = None) -> float:
+    """Seed-mean R of these runs (of `criterion`, if given), raw or human-normalised (Atari)."""
+    rewards = [r.final_reward for r in runs if criterion is None or r.config.criterion == criterion]
+    mean = float(np.mean(rewards))
+    if score == "hns":
+        if not env.startswith("atari:"):
+            raise LsrlError(f"score='hns' is for Atari games only, got env {env!r} (use score='raw')")
+        return float(metrics.human_normalized_score(env.partition(":")[2], mean))
+    return mean
 
 
 def format_domain_table(rows: list[dict]) -> str:

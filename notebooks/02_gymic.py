@@ -295,7 +295,7 @@ if not to_train:
     results = reuse
     print(f"reusing {len(results)} complete runs from {RUN_DIR}")
 else:
-    results = lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
+    results = lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS, resume=True)   # keeps finished runs
     print(f"trained {len(results)} runs in {time.perf_counter() - start:.0f} s into {RUN_DIR}")
 for r in results:
     s = r.summary()

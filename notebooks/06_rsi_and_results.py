@@ -94,7 +94,7 @@ else:
           f"env steps, {JOBS} at a time, should take about {steps / sps / JOBS / 60:.1f} min if {JOBS} cores are "
           "free (longer on a machine shared with other work; a smoke budget also pays process start-up)")
     start = time.perf_counter()
-    lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS)
+    lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS, resume=True)   # keeps finished runs
     print(f"trained in {time.perf_counter() - start:.0f} s")
 
 # %% [markdown]

@@ -78,12 +78,26 @@ def rule_feature(r, updates):
     assert np.all(np.isnan(r.switch_statistic[r.switch_forced])) and len(s) > 0
 
 
+def held_switches(candidate_steps, update_steps, total):
+    """Like expected_switches, but a candidate with no update since the last switch waits for the next one."""
+    updates, out, pending, wanted = set(np.asarray(update_steps).tolist()), [], False, False
+    candidates = set(int(k) for k in candidate_steps)
+    for k in range(1, total + 1):
+        pending |= k in updates
+        wanted |= k in candidates
+        if wanted and pending:
+            out.append(k)
+            pending = wanted = False
+    return out
+
+
 def rule_visitation(r, updates):
-    """A count at every env step; a switch where the count is a power of eta (with an update since)."""
+    """A count at every env step from the first learning step; a switch where the count is a power of
+    eta, held until the next update when none came since the last switch (the authors' code)."""
     trace, total = trace_of(r), r.config.total_steps
-    assert list(trace) == list(range(1, total + 1))
+    assert list(trace) == list(range(int(updates[0]), total + 1))
     powers = [k for k, c in trace.items() if is_power_of(int(c), r.config.make_criterion().eta)]
-    assert r.switch_steps.tolist() == expected_switches(powers, updates, total) and len(r.switch_steps) > 0
+    assert r.switch_steps.tolist() == held_switches(powers, updates, total) and len(r.switch_steps) > 0
 
 
 def rule_info(r, updates):

@@ -330,3 +330,16 @@ def test_frame_is_max_of_last_two_grey_screens():
         not_last += not np.array_equal(obs, resize(screens[3]))
         not_all_four += not np.array_equal(obs, resize(np.max(screens, axis=0)))
     assert not_last > 0 and not_all_four > 0  # the pooling is real, and over two frames only
+
+
+def test_evaluation_presses_fire_after_a_lost_life():
+    """A policy that never presses FIRE still ends a Breakout game: the evaluation env serves after every
+    lost life (without it the game freezes and runs ~27K agent steps to the frame cap)."""
+    env = make_atari("Breakout", evaluation=True)
+    env.reset(seed=0)
+    steps, done, lives = 0, False, []
+    while not done:
+        _, _, terminated, truncated, info = env.step(0)     # NOOP forever
+        done, steps = terminated or truncated, steps + 1
+        lives.append(info["lives"])
+    assert terminated and not truncated and lives[-1] == 0 and steps < 5_000

@@ -184,6 +184,32 @@ def test_visitation_switches_at_1_2_4_8_16_visits():
     assert not d.switch and d.statistic == 21.0
 
 
+def test_visitation_counts_from_the_first_learning_step():
+    crit, _ = bound(Visitation())
+    for k in range(1, 4):                        # warm-up: no update yet, nothing counted
+        assert crit.decide(step(k, updates=0)) == Decision(False)
+    d = crit.decide(step(4, updates=1))          # the first update: the first count
+    assert d.switch and d.statistic == 1.0
+    every, _ = bound(Visitation(warmup_counts=True))
+    assert [every.decide(step(k, updates=0)).statistic for k in (1, 2, 3)] == [1.0, 2.0, 3.0]
+
+
+def test_visitation_holds_a_trigger_until_the_next_update():
+    crit, _ = bound(Visitation())
+    assert crit.decide(step(1, updates=1)).switch          # count 1, an update since the last deployment
+    held = crit.decide(step(2, updates=0))                 # count 2 (a power) right after the deployment
+    assert not held.switch and held.statistic == 2.0
+    assert not crit.decide(step(3, updates=0)).switch      # count 3: still waiting for an update
+    assert crit.decide(step(4, updates=1)).switch          # count 4 (a power too): fires, the hold is spent
+    assert [crit.decide(step(k, updates=1)).switch for k in (5, 6, 7)] == [False] * 3
+    assert not crit.decide(step(8, updates=0)).switch      # count 8, no update since the last deployment: held
+    assert crit.decide(step(9, updates=1)).switch          # count 9 is no power: the held trigger fires
+    dropped, _ = bound(Visitation(hold=False))
+    assert dropped.decide(step(1, updates=1)).switch
+    assert dropped.decide(step(2, updates=0)).switch        # asked, but Eq. 1 ignores it: no update since
+    assert not dropped.decide(step(3, updates=1)).switch    # ... and it is not carried to the next update
+
+
 def test_visitation_eta_3():
     crit, _ = bound(Visitation(eta=3))
     x = np.ones(4)
@@ -294,9 +320,9 @@ def test_info_never_visited_h_gets_reference_lam():
 
 
 def test_info_det_statistic():
-    # statistic = log det(Lambda + I); lam = 1, psi = sqrt(3) e1:
-    # start diag(2, 2), det 4 | v1 diag(5, 2), det 10: 10/4 = 2.5 >= 2 -> SWITCH
-    # ref ln 10 | v2 diag(8, 2) 16: 1.6 | v3 diag(11, 2) 22: 2.2 -> SWITCH
+    # statistic = log det(G + I), G = sum psi psi^T (the authors' form: no lambda); psi = sqrt(3) e1:
+    # start det(I) = 1 | v1 diag(4, 1), det 4: 4/1 = 4 >= 2 -> SWITCH
+    # ref 4 | v2 diag(7, 1) 7: 1.75 | v3 diag(10, 1) 10: 2.5 -> SWITCH
     c = info(statistic="det")
     psi = math.sqrt(3.0) * E1
     fired, growth = [], []
@@ -307,19 +333,25 @@ def test_info_det_statistic():
             fired.append(v)
             c.on_switch(v)
     assert fired == [1, 3]
-    np.testing.assert_allclose(growth, [2.5, 1.6, 2.2], rtol=1e-9)
+    np.testing.assert_allclose(growth, [4.0, 1.75, 2.5], rtol=1e-9)
+    # lambda belongs to the min-eigenvalue form only: the det form is the same for every lam
+    other = info(statistic="det", lam=5.0)
+    assert other.observe_psi(0, psi).statistic == pytest.approx(4.0)
     # a single e1 never doubles the min eigenvalue, but it does raise the determinant
     assert info(statistic="min_eig").observe_psi(0, psi).statistic == pytest.approx(1.0)
 
 
 def test_info_det_exact_doubling_switches():
-    """lam = 1, psi = e1 twice gives Lambda + I = diag(4, 2), det 8 = 2 x det(2 I): an exact doubling,
-    which the inclusive rule must count despite ln 8 - ln 4 < ln 2 by one ulp."""
+    """psi = e1 at every visit: det(G + I) = 1 + n after n visits. The references after each switch are
+    2 and 4, and det 8 against 4 is an exact doubling that the inclusive rule must count although
+    ln 8 - ln 4 < ln 2 by one ulp."""
     c = info(statistic="det")
-    assert not c.observe_psi(0, E1).switch   # det 6: 1.5
-    d = c.observe_psi(0, E1)                 # det 8: 2.0
-    assert d.statistic == pytest.approx(2.0)
-    assert d.switch
+    fired = []
+    for v in range(1, 8):
+        if c.observe_psi(0, E1).switch:
+            fired.append(v)
+            c.on_switch(v)
+    assert fired == [1, 3, 7]
 
 
 def test_info_bucket_10_shares_matrices():

@@ -12,11 +12,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import assert_same_run, episode_ends, expected_switches
+from conftest import SWITCH_RULES, assert_same_run, episode_ends, expected_switches
 
 import lsrl_lab
 from lsrl_lab.criteria.base import Criterion, Decision
-from lsrl_lab.criteria.functional import is_power_of
 from lsrl_lab.errors import LsrlError
 from lsrl_lab.loop import SwitchLog, run
 from lsrl_lab.replay import FrameStack
@@ -262,14 +261,11 @@ def test_smoke_feature_reset_checks_and_forcing(runs):
 def test_smoke_visitation_switches_at_powers_of_two(runs):
     r = runs("visitation")
     counts = r.trace[:, 1]
-    np.testing.assert_array_equal(r.trace[:, 0], np.arange(1, TOTAL + 1))   # a count at every step
+    np.testing.assert_array_equal(r.trace[:, 0], np.arange(UPDATE_STEPS[0], TOTAL + 1))   # from the first update
     assert np.all(counts >= 1) and np.all(counts == np.round(counts))
     count_at = dict(zip(r.trace[:, 0].astype(int), counts.astype(int)))
-    assert all(is_power_of(count_at[k]) for k in r.switch_steps)
     np.testing.assert_array_equal(r.switch_statistic, [count_at[k] for k in r.switch_steps])
-    # and exactly the power-of-two steps that had an update since the previous switch
-    powers = [k for k, c in count_at.items() if is_power_of(c)]
-    assert r.switch_steps.tolist() == expected_switches(powers, UPDATE_STEPS, TOTAL)
+    SWITCH_RULES["visitation"](r, UPDATE_STEPS)        # powers of two, each held until an update
 
 
 def test_smoke_info_doubling(runs):
@@ -394,3 +390,12 @@ def test_load_runs_skips_partial_folders(runs, tmp_path):
     save_run(r, tmp_path / "fix-seed0")
     shutil.copytree(tmp_path / "fix-seed0", tmp_path / ".fix-seed1.partial-abc")
     assert [x.config.criterion for x in load_runs(tmp_path)] == ["fix"]
+
+
+def test_evaluation_seeds_never_repeat_across_training_seeds_steps_or_episodes():
+    from lsrl_lab.loop import MAX_EVAL_EPISODES, eval_seed
+    seen = {eval_seed(s, k, i) for s in range(4) for k in (0, 1, 2, 10_000, 3_000_000) for i in range(100)}
+    assert len(seen) == 4 * 5 * 100
+    assert eval_seed(0, 3_000_000, 0) < eval_seed(1, 0, 0)          # seed 0 at any budget stays below seed 1
+    with pytest.raises(LsrlError, match="eval_episodes below"):
+        lsrl_lab.make_config("gymic", "none", eval_episodes=MAX_EVAL_EPISODES)

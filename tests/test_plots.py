@@ -81,3 +81,19 @@ def test_domain_table_reports_hns_for_atari(atari_runs):
     # cost relative to None per game: Pong 1/10, Breakout 0/4 -> .05
     assert rows["feature"]["cost_vs_reference"] == pytest.approx(0.05)
     assert "mean HNS" in format_domain_table(list(rows.values()))
+
+
+def test_atari_rsi_score_scale_is_explicit_and_can_flip_the_reward_test():
+    from lsrl_lab.results import summarize_domain
+    # Pong, random -17.95, human 15.46. None ends at -1 (raw) = HNS 0.507; Feature at -1.5 = HNS 0.492.
+    # raw: -1.5 > 1.2 x -1 = -1.2 fails; hns: 0.492 > 0.8 x 0.507 = 0.406 passes
+    runs = [_run("atari:Pong", "none", [(0, -21.0), (100, -1.0)], range(10, 101, 10)),
+            _run("atari:Pong", "feature", [(0, -21.0), (100, -1.5)], [50])]
+    raw = {r["criterion"]: r for r in summarize_domain(runs)}
+    hns = {r["criterion"]: r for r in summarize_domain(runs, score="hns")}
+    assert raw["feature"]["rsi"] == 0.0
+    assert hns["feature"]["rsi"] == pytest.approx(np.log(10.0))
+    with pytest.raises(LsrlError, match="score must be 'raw' or 'hns'"):
+        summarize_domain(runs, score="normalised")
+    with pytest.raises(LsrlError, match="Atari games only"):
+        summarize_domain([_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10])], score="hns")

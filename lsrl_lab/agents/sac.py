@@ -15,11 +15,13 @@ Conventions:
   to the env's Box bounds: a_env = center + half_range * tanh(u).
 - The critics see actions in tanh space [-1, 1] (replay actions, stored in env units, are mapped back),
   so one critic input scale serves every task's bounds.
-- log pi(a|x) is the density of tanh(u) in [-1, 1]^d, without the Jacobian of the scaling to env
-  bounds. Implementations that score actions in env units (pranz24's pytorch-soft-actor-critic, CleanRL)
-  subtract c = sum_i log(half_range_i) as well. That c leaves the actor's gradient alone but enters the
-  critic target as an offset of gamma * alpha * c on every bootstrapped step: zero for bounds of +-1 (Swimmer,
-  HalfCheetah, Ant, Walker2d, Hopper), about -0.77 per step on Humanoid (17 dims of +-0.4, alpha 0.05).
+- log pi(a|x) is the density of the action in env units (log_prob="env", the authors' code and CleanRL):
+  the density of tanh(u) minus c = sum_i log(half_range_i), the Jacobian of the scaling to the bounds.
+  c leaves the actor's gradient alone but enters the critic target as an offset of gamma * alpha * c per
+  bootstrapped step: zero for bounds of +-1, about -0.77 per step on Humanoid (17 dims of +-0.4, alpha
+  0.05). log_prob="tanh" scores tanh(u) in [-1, 1]^d instead.
+- Linear layers start Xavier-uniform with zero biases (init="xavier", the authors' code); init="torch"
+  keeps PyTorch's default initialisation.
 """
 
 from __future__ import annotations
@@ -77,6 +79,10 @@ class SACConfig:
     """States stacked into one observation (MuJoCo: 1)."""
     fused_adam: bool = True
     """Use torch's fused Adam kernel (same maths, faster on CPU where available)."""
+    init: str = "xavier"
+    """Initial weights: "xavier" (Xavier-uniform, zero biases: the authors' code) or "torch" (PyTorch's default)."""
+    log_prob: str = "env"
+    """Where log pi is a density: "env" (actions in env units, the authors' code) or "tanh" (tanh(u) in [-1, 1])."""
 
     def __post_init__(self):
         for name in ("minibatch_size", "replay_capacity", "update_every", "gradient_steps", "hidden",
@@ -94,6 +100,8 @@ class SACConfig:
         require(0 < self.tau <= 1, f"tau must lie in (0, 1], got {self.tau}")
         require(self.log_std_min < self.log_std_max,
                 f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
+        require(self.init in ("xavier", "torch"), f"init must be 'xavier' or 'torch', got {self.init!r}")
+        require(self.log_prob in ("env", "tanh"), f"log_prob must be 'env' or 'tanh', got {self.log_prob!r}")
 
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent learns (a burst of gradient_steps updates each): every
@@ -167,6 +175,12 @@ class TanhGaussianActor(nn.Module):
         return self.encoder(x)
 
 
+def _xavier(module: nn.Module) -> None:
+    if isinstance(module, nn.Linear):
+        nn.init.xavier_uniform_(module.weight)
+        nn.init.zeros_(module.bias)
+
+
 def q_network(input_dim: int, hidden: int, layers: int) -> nn.Sequential:
     """Q(x, a) on the concatenated [x; a]: layers x hidden ReLU units, then one linear output."""
     return mlp(input_dim, hidden, layers, output_dim=1)
@@ -210,6 +224,11 @@ class SACAgent:
             self.online = self._actor()
             self.q1 = q_network(self.obs_dim + act_dim, config.hidden, config.layers)
             self.q2 = q_network(self.obs_dim + act_dim, config.hidden, config.layers)
+            if config.init == "xavier":
+                for net in (self.online, self.q1, self.q2):
+                    net.apply(_xavier)
+        # the Jacobian of the scaling to env units, subtracted from every log pi (log_prob="env")
+        self._log_scale = float(torch.log(self._half_range).sum()) if config.log_prob == "env" else 0.0
         self.deployed = copy.deepcopy(self.online)
         self.q1_target, self.q2_target = copy.deepcopy(self.q1), copy.deepcopy(self.q2)
         for net in (self.deployed, self.q1_target, self.q2_target):
@@ -309,7 +328,7 @@ class SACAgent:
             u = torch.addcmul(mean, log_std.exp(), noise[0])
             next_in = torch.cat([next_obs, torch.tanh(u)], 1)
             y = sac_target(reward, discount, self.q1_target(next_in).squeeze(1),
-                           self.q2_target(next_in).squeeze(1), tanh_gaussian_log_prob(u, mean, log_std), c.alpha)
+                           self.q2_target(next_in).squeeze(1), tanh_gaussian_log_prob(u, mean, log_std) - self._log_scale, c.alpha)
         x_a = torch.cat([obs, action], 1)
         critic_loss = F.mse_loss(self.q1(x_a).squeeze(1), y) + F.mse_loss(self.q2(x_a).squeeze(1), y)
         self.critic_optimizer.zero_grad(set_to_none=True)
@@ -318,7 +337,7 @@ class SACAgent:
 
         mean, log_std = self.online(obs)  # reparameterised a ~ pi_onl(x), scored by the updated critics
         u = torch.addcmul(mean, log_std.exp(), noise[1])
-        log_prob = tanh_gaussian_log_prob(u, mean, log_std)
+        log_prob = tanh_gaussian_log_prob(u, mean, log_std) - self._log_scale
         pi_in = torch.cat([obs, torch.tanh(u)], 1)
         q_pi = torch.minimum(self.q1(pi_in), self.q2(pi_in)).squeeze(1)
         actor_loss = (c.alpha * log_prob - q_pi).mean()

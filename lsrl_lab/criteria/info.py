@@ -8,7 +8,8 @@ previous switch had Lambda_h = lambda I then, so its reference is stat(lambda I)
 
 The authors' code differs (offered as options): raw projection without the sign (signed=False),
 no lambda I (lam=0), buckets of 10 timesteps (bucket=10), a switch on every newly reached h
-(new_bucket_switch=True), and det(Lambda + I) doubling in the final MuJoCo runs (statistic="det").
+(new_bucket_switch=True), and, in the final MuJoCo runs, det(sum psi psi^T + I) doubling (statistic="det",
+which does not use lambda) with psi the projection of [x; a] jointly (joint=True).
 """
 
 from __future__ import annotations
@@ -41,13 +42,17 @@ class Info(Criterion):
     bucket: int = 1
     """Episode timesteps per Lambda_h (1: one matrix per timestep)."""
     statistic: str = "min_eig"
-    """"min_eig" (the paper: lambda_min doubles) or "det" (log det(Lambda_h + I) rises by ln 2)."""
+    """"min_eig" (the paper: lambda_min(Lambda_h) doubles) or "det" (the authors': log det(sum psi psi^T + I)
+    rises by ln 2, whatever lam)."""
     hash_dim: int = 32
     """k, the length of phi(x)."""
     signed: bool = True
     """phi = sign(A g(x)) (the paper); False uses the raw projection A g(x) (the authors' code)."""
     new_bucket_switch: bool = False
     """Also switch whenever a never-seen h is reached (the authors' code)."""
+    joint: bool = False
+    """psi = phi([x; a]), one projection of state and action together (the authors' SAC code), instead of
+    [phi(x), a]."""
 
     def __post_init__(self):
         require(self.lam >= 0, f"lam must be >= 0, got {self.lam}")
@@ -58,11 +63,12 @@ class Info(Criterion):
 
     def bind(self, view, rng) -> None:
         super().bind(view, rng)
-        self.hash = SimHash(view.obs_dim, self.hash_dim, rng)
-        self.reset_matrices(self.hash_dim + view.action_dim)
+        self.hash = SimHash(view.obs_dim + (view.action_dim if self.joint else 0), self.hash_dim, rng)
+        self.reset_matrices(self.hash_dim + (0 if self.joint else view.action_dim))
 
     def reset_matrices(self, dim: int) -> None:
-        """Start from Lambda_h = lambda I for every h (also used by the lessons without an agent)."""
+        """Start every h from Lambda_h = lambda I (min_eig) or from an empty sum (det); also used by the
+        lessons without an agent."""
         self.dim = dim
         self.matrices: dict[int, np.ndarray] = {}
         self.value: dict[int, float] = {}      # stat(Lambda_h) as of h's last visit
@@ -70,18 +76,21 @@ class Info(Criterion):
         self.seen_at: dict[int, int] = {}      # switches counted when h was last visited
         self.switches = 0
         self._fn = STATISTICS[self.statistic]
-        self._initial = self._fn(self.lam * np.eye(dim))
+        self._start = self.lam * np.eye(dim) if self.statistic == "min_eig" else np.zeros((dim, dim))
+        self._initial = self._fn(self._start)
 
     def psi(self, obs, action) -> np.ndarray:
-        phi = self.hash.signs(obs) if self.signed else self.hash.project(obs)
-        return np.concatenate([phi, self.view.action_vector(action)]).astype(np.float64)
+        a = self.view.action_vector(action)
+        x = np.concatenate([np.ravel(obs), a]) if self.joint else obs
+        phi = self.hash.signs(x) if self.signed else self.hash.project(x)
+        return (phi if self.joint else np.concatenate([phi, a])).astype(np.float64)
 
     def observe_psi(self, h: int, psi: np.ndarray) -> Decision:
         """Add psi psi^T to Lambda_h's bucket and apply the doubling rule against its lazy reference."""
         b = h // self.bucket
         new = b not in self.matrices
         if new:
-            self.matrices[b] = self.lam * np.eye(self.dim)
+            self.matrices[b] = self._start.copy()
             self.value[b] = self.reference[b] = self._initial
         elif self.seen_at[b] < self.switches:  # a switch since h's last visit: Lambda_h is as it was then
             self.reference[b] = self.value[b]

@@ -1,7 +1,10 @@
 """Visitation-based switching: deploy when n(phi(x_k), a_k) reaches 1, eta, eta^2, ... (Sec. 4.4, Alg. 2).
 
 phi(x) = sign(A g(x)) with k = 32 hyperplanes (Bai et al. 2019's doubling, on hashed states). For
-continuous actions [x; a] is hashed jointly with its own projection (the authors' SAC code).
+continuous actions [x; a] is hashed jointly with its own projection (the authors' SAC code). Where the
+paper is silent the authors' code decides: counting starts at the first learning step, and a trigger
+that comes while the online net has not changed since the last deployment waits for the next update
+(warmup_counts=True and hold=False give the other forms).
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import numpy as np
 
 from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
-from .base import Criterion, Decision, StepInfo
+from .base import NO_SWITCH, Criterion, Decision, StepInfo
 from .functional import is_power_of
 from .registry import register
 
@@ -30,6 +33,11 @@ class Visitation(Criterion):
     """k, bits of the SimHash of the state."""
     eta: int = 2
     """Base of the exponential trigger: counts 1, eta, eta^2, ... switch."""
+    warmup_counts: bool = False
+    """Count visits during the warm-up too (False: from the first learning step, as the authors' code)."""
+    hold: bool = True
+    """Keep a trigger that comes with no update since the last deployment until the next update (the
+    authors' code); False drops it."""
 
     def __post_init__(self):
         require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
@@ -40,6 +48,7 @@ class Visitation(Criterion):
         self.joint = view.action_kind == "continuous"
         self.hash = SimHash(view.obs_dim + (view.action_dim if self.joint else 0), self.hash_dim, rng)
         self.counts = CountTable()
+        self._learning = self._pending = False
 
     def key(self, obs, action):
         if not self.joint:
@@ -47,11 +56,17 @@ class Visitation(Criterion):
         return self.hash.key(np.concatenate([np.ravel(obs), np.ravel(action)]))
 
     def state_dict(self) -> dict:
-        return {"counts": self.counts.state_dict()}
+        return {"counts": self.counts.state_dict(), "learning": self._learning, "pending": self._pending}
 
     def load_state_dict(self, state: dict) -> None:
         self.counts.load_state_dict(state["counts"])
+        self._learning, self._pending = bool(state["learning"]), bool(state["pending"])
 
     def decide(self, t: StepInfo) -> Decision:
+        self._learning |= t.updates_since_deploy > 0  # the first update: learning has started
+        if not (self._learning or self.warmup_counts):
+            return NO_SWITCH
         n = self.counts.visit(self.key(t.obs, t.action))
-        return Decision(is_power_of(n, self.eta), statistic=float(n))
+        fire = is_power_of(n, self.eta) or self._pending
+        self._pending = self.hold and fire and t.updates_since_deploy == 0
+        return Decision(fire and not self._pending, statistic=float(n))

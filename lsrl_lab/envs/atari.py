@@ -68,7 +68,8 @@ class LifeLossAndFireReset(gymnasium.Wrapper):
     """Life loss as the end of a training episode (baselines EpisodicLifeEnv) and FIRE after reset (FireResetEnv).
 
     Wraps an AtariPreprocessing env; see the module docstring for the semantics of
-    ``info["game_over"]`` and of ``reset()`` after a life loss. ``evaluation=True`` keeps only FIRE.
+    ``info["game_over"]`` and of ``reset()`` after a life loss. ``evaluation=True`` plays full games and
+    presses FIRE after a lost life too.
     """
 
     def __init__(self, env: gymnasium.Env, evaluation: bool = False):
@@ -106,8 +107,15 @@ class LifeLossAndFireReset(gymnasium.Wrapper):
         lives = info["lives"]
         game_over = terminated or truncated
         # lives > 0: Qbert shows 0 lives for a few frames before its game over (baselines' check)
-        self.life_lost = not game_over and not self.evaluation and 0 < lives < self.lives
+        lost = not game_over and 0 < lives < self.lives
+        self.life_lost = lost and not self.evaluation
         self.lives = lives
+        if lost and self.evaluation and self.fire:
+            # serve again after a lost life, so that a greedy policy that never presses FIRE cannot stall
+            # the game until the 108K-frame cap (docs/deviations.md); the press's reward counts
+            obs, fire_reward, terminated, truncated, info = self.env.step(FIRE)
+            reward += fire_reward
+            game_over, self.lives = terminated or truncated, info["lives"]
         info["game_over"] = game_over
         return obs, reward, terminated or self.life_lost, truncated, info
 
