@@ -25,8 +25,11 @@ LONG = ["--set", "total_steps=40000", "checkpoint_every=500"]   # runs that last
 def _compare(out, *extra, env=None):
     argv = [sys.executable, "-m", "lsrl_lab.cli", "compare", "--env", "gymic", "--criteria", "none,fix,feature",
             "--seeds", "0", "1", "--preset", "smoke", "--jobs", "2", "--out", str(out), *extra]
+    # a shell without job control starts background commands with SIGINT ignored, and Python then keeps
+    # it ignored: give the batch the default handler, as a terminal would
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, **(env or {})})
+                            env={**os.environ, **(env or {})},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _children(pid: int) -> set[int]:
