@@ -14,18 +14,8 @@ from __future__ import annotations
 import argparse
 
 import torch
-from common import (
-    CRITERIA,
-    act_seconds,
-    env_seconds_per_step,
-    filled_agent,
-    hours,
-    machine_line,
-    median_of,
-    report_loop_and_criteria,
-    seconds_per_env_step,
-    update_seconds,
-)
+from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
+                    median_of, report_loop_and_criteria, seconds_per_env_step, update_seconds)
 
 import lsrl_lab
 
