@@ -286,10 +286,11 @@ print("  stable form:  ", [round(v, 3) for v in (2 * (math.log(2) - u32 - torch.
 
 # %% [markdown]
 # The naive form is already wrong at u = 9 and −∞ from u = 10; a saturated actor would then send an
-# infinite entropy term into both losses. The library's density is that of tanh(u) in [−1, 1]^d: the
-# constant Jacobian of the scaling to a task's box is left out (the module docstring of
-# [`agents/sac.py`](../lsrl_lab/agents/sac.py) says what that changes: nothing for boxes of ±1, an
-# offset on Humanoid's ±0.4).
+# infinite entropy term into both losses. `tanh_gaussian_log_prob` is the density of tanh(u) in [−1, 1]^d;
+# the agent then scores actions in the env's units, as the authors' code does, by subtracting the constant
+# log-Jacobian of the scaling to the task's box (`log_prob="env"`; the module docstring of
+# [`agents/sac.py`](../lsrl_lab/agents/sac.py) says what that changes: nothing for boxes of ±1, an offset
+# in the critic target on Humanoid's ±0.4; `log_prob="tanh"` leaves it out).
 #
 # ### 2.3 The policy criterion: a KL instead of a mismatch ratio (Sec. 4.2)
 #
