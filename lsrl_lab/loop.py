@@ -173,11 +173,13 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
             s.obs, s.h = stacker.push(frame), s.h + 1
         if k % eval_every == 0 or k == total_steps:
             s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, k, 0))))
-        s.k, s.wall_time = k, time.perf_counter() - start
+        s.k = k
         if checkpoints is not None and checkpoints.due(k, total_steps):
+            s.wall_time = time.perf_counter() - start
             checkpoints.save(k, snapshot(s, agent, criterion, env, rng))
         if progress is not None and (k % 500 == 0 or k == total_steps):
-            progress.set_postfix(SPS=f"{k / s.wall_time:.0f}", switches=s.log.cost, refresh=False)
+            progress.set_postfix(SPS=f"{k / (time.perf_counter() - start):.0f}", switches=s.log.cost, refresh=False)
             progress.update(k - progress.n)  # redraws with the postfix just set
+    s.wall_time = time.perf_counter() - start
     return LoopResult(s.log, np.array(s.curve, dtype=np.float64).reshape(-1, 2),
                       np.array(s.returns, dtype=np.float64).reshape(-1, 2), agent.updates, s.wall_time)
