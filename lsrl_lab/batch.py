@@ -53,8 +53,9 @@ def _worker_init(parent: int) -> None:
 
 
 def _train_job(args):
-    config, run_dir, resume, overwrite = args
-    return train(config, run_dir, progress=False, resume=resume, overwrite=overwrite)
+    config, run_dir, resume, overwrite, checkpoint_dir, device = args
+    return train(config, run_dir, progress=False, resume=resume, overwrite=overwrite,
+                 checkpoint_dir=checkpoint_dir, device=device)
 
 
 def _failure(config: Config, error: BaseException) -> dict:
@@ -63,7 +64,8 @@ def _failure(config: Config, error: BaseException) -> dict:
             "traceback": "".join(traceback.format_exception(type(error), error, error.__traceback__))}
 
 
-def _refuse_existing(configs: list[Config], dirs: list, resume: bool, overwrite: bool) -> None:
+def _refuse_existing(configs: list[Config], dirs: list, checkpoint_dirs: list, resume: bool,
+                     overwrite: bool) -> None:
     """Before any work: the same run twice, or runs that would silently replace finished folders."""
     names = [run_name(c) for c in configs]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -71,14 +73,16 @@ def _refuse_existing(configs: list[Config], dirs: list, resume: bool, overwrite:
                        f"seeds or criteria")
     if resume or overwrite or dirs[0] is None:
         return
-    taken = [d for d in dirs if d.exists() or checkpoint_folder(d).exists()]
+    taken = [d for d, c in zip(dirs, checkpoint_dirs) if d.exists() or (c is not None and c.exists())]
     if taken:
         raise LsrlError(f"{len(taken)} run folder(s) or checkpoints exist already, e.g. {taken[0]} (pass --resume "
                         f"to keep them, or --overwrite to train them again)")
 
 
 def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
-            resume: bool = False, progress: bool = True, overwrite: bool = False) -> list[RunResult]:
+            resume: bool = False, progress: bool = True, overwrite: bool = False, *, executor: str = "local",
+            ray_address: str | None = None, gpus_per_run: float | None = None, device: str = "auto",
+            checkpoint_dir: str | os.PathLike | None = None, max_retries: int = 3) -> list[RunResult]:
     """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
 
     Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
@@ -87,21 +91,46 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     is recorded (out_dir/<run name>.failed.json, with the traceback) and `RunsFailed` is raised at the
     end with every finished result. Ctrl-C stops the batch at once (`Interrupted`); workers also exit
     when the parent process dies.
+
+    `executor="ray"` runs each config as a Ray task instead (`cluster.run_tasks`: on the cluster at
+    `ray_address`, or a local Ray started for the call, `jobs` runs at a time): a lost worker is retried up
+    to `max_retries` times from the run's newest checkpoint, and the driver writes every run folder.
+    Checkpoints go to checkpoint_dir/<run name> (default: out_dir/.checkpoints/<run name>); on a cluster
+    that folder must be shared storage. `device` is where each run's networks live (see `devices`).
     """
     require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
+    require(executor in ("local", "ray"), f"unknown executor {executor!r} (choose local or ray)")
+    require(executor == "ray" or ray_address is None, "--ray-address needs --executor ray (add --executor ray, or drop --ray-address)")
+    require(is_count(max_retries, 0), f"max_retries must be an integer >= 0, got {max_retries!r}")
+    require(gpus_per_run is None or (executor == "ray" and gpus_per_run >= 0),
+            f"--gpus-per-run needs --executor ray and a number >= 0, got {gpus_per_run!r} "
+            f"(a fraction such as 0.25 lets four runs share one GPU)")
+    if executor == "ray":
+        from .cluster import import_ray
+        import_ray()  # a missing extra is one line, before any work
+    from .devices import check_device, resolve_device
+    # an unusable device is refused before any run starts (on Ray, the workers' GPUs count, not this machine's)
+    check_device(device) if executor == "ray" else resolve_device(device)
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
-    _refuse_existing(configs, dirs, resume, overwrite)
+    checkpoint_dirs = [Path(checkpoint_dir) / run_name(c) if checkpoint_dir is not None
+                       else None if d is None else checkpoint_folder(d) for c, d in zip(configs, dirs)]
+    _refuse_existing(configs, dirs, checkpoint_dirs, resume, overwrite)
     results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
     todo = [i for i, r in enumerate(results) if r is None]
     failures: dict[int, dict] = {}
-    if jobs == 1:
+    if executor == "ray":
+        _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, progress, out_dir,
+             dict(address=ray_address, jobs=jobs, gpus=gpus_per_run, device=device, max_retries=max_retries))
+    elif jobs == 1:
         for i in todo:
             try:
-                results[i] = train(configs[i], dirs[i], progress=progress, resume=resume, overwrite=overwrite)
+                results[i] = train(configs[i], dirs[i], progress=progress, resume=resume, overwrite=overwrite,
+                                   checkpoint_dir=checkpoint_dirs[i], device=device)
             except Exception as e:  # noqa: BLE001  (one run's failure is recorded; the batch goes on)
                 failures[i] = _failure(configs[i], e)
     else:
-        _pool(configs, dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir)
+        _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
+              device)
     for i, d in enumerate(dirs):
         if d is not None and results[i] is not None:
             d.with_name(d.name + ".failed.json").unlink(missing_ok=True)
@@ -114,7 +143,34 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     return results
 
 
-def _pool(configs, dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir) -> None:
+def _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, progress, out_dir, options) -> None:
+    """The Ray executor of `compare`: every task resumes from its checkpoint (so a retry does), and the
+    driver writes each run folder as its result arrives."""
+    import shutil
+
+    from .cluster import run_tasks
+    from .runs import save_run
+
+    if overwrite:  # start over: a task always resumes, so old checkpoints must go first
+        for i in todo:
+            if checkpoint_dirs[i] is not None:
+                shutil.rmtree(checkpoint_dirs[i], ignore_errors=True)
+    try:
+        for j, result, error in run_tasks([configs[i] for i in todo], [checkpoint_dirs[i] for i in todo],
+                                          progress=progress, **options):
+            i = todo[j]
+            if error is not None:
+                failures[i] = _failure(configs[i], error)
+                continue
+            results[i] = result
+            if dirs[i] is not None:
+                save_run(result, dirs[i])
+    except KeyboardInterrupt:
+        raise Interrupted(sum(r is not None for r in results), len(results), out_dir) from None
+
+
+def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
+          device) -> None:
     """The process pool of `compare`: fills results / failures; Ctrl-C stops every worker at once."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -124,7 +180,8 @@ def _pool(configs, dirs, todo, results, failures, jobs, resume, overwrite, progr
     pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite)): i for i in todo}
+        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite, checkpoint_dirs[i], device)): i
+                   for i in todo}
         with tqdm(total=len(todo), desc="runs", unit="run", disable=not progress) as bar:
             for fut in as_completed(futures):
                 i = futures[fut]
@@ -225,10 +282,12 @@ def plan_benchmark(domain: str, *, envs: Sequence[str] | None = None, criteria: 
 
 
 def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bool = True,
+              executor: str = "local", ray_address: str | None = None, gpus_per_run: float | None = None,
+              device: str = "auto", checkpoint_dir: str | os.PathLike | None = None,
               **plan_args) -> BenchmarkReport:
     """Run (or resume) this shard of a domain's benchmark; once every run is in, Table 1's row and figures.
 
-    `plan_args` are those of `plan_benchmark`. The row is written to out/rsi_table.txt; the figures
+    `plan_args` are those of `plan_benchmark`; `executor` .. `checkpoint_dir` those of `compare`. The row is written to out/rsi_table.txt; the figures
     (Atari: Fig. 3 and the Fig. 4 grid; MuJoCo: the Fig. 5 grid) beside it.
     """
     from . import plots
@@ -239,7 +298,8 @@ def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bo
     if dry_run:
         return report
     try:
-        compare(plan.mine, plan.out, jobs=jobs, resume=True, progress=progress)
+        compare(plan.mine, plan.out, jobs=jobs, resume=True, progress=progress, executor=executor,
+                ray_address=ray_address, gpus_per_run=gpus_per_run, device=device, checkpoint_dir=checkpoint_dir)
     except RunsFailed as e:
         report.failures = list(e.failures.values())
     wanted = {run_name(c): c for c in plan.configs}

@@ -55,7 +55,21 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
                         help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000")
 
-    r = sub.add_parser("run", parents=[common], help="train one env x criterion x seed")
+    device = _Parser(add_help=False)
+    device.add_argument("--device", default="auto", help="where the networks train: auto (a CUDA GPU when there "
+                        "is one, else the CPU), cpu, cuda or cuda:N (default: auto)")
+    scale = _Parser(add_help=False, parents=[device])
+    scale.add_argument("--executor", default="local", choices=["local", "ray"],
+                       help="local: a process pool on this machine (default); ray: one Ray task per run, with "
+                            "retries from checkpoints (needs the cluster extra)")
+    scale.add_argument("--ray-address", default=None, help="a running Ray cluster (auto: the one `ray start --head` "
+                       "runs on this machine); default: a local Ray started for this command")
+    scale.add_argument("--gpus-per-run", type=float, default=None, help="Ray: GPUs each run holds, a fraction "
+                       "shares one (default: 1 with --device cuda, else 0)")
+    scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
+                       "on a cluster, a folder every node can reach")
+
+    r = sub.add_parser("run", parents=[common, device], help="train one env x criterion x seed")
     r.add_argument("--criterion", required=True, help=f"one of {', '.join(criteria.available())}")
     r.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
     r.add_argument("--seed", type=int, default=0)
@@ -66,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--keep-checkpoint", action="store_true", help="keep the final checkpoint (weights, replay, "
                    "optimizer) after the run folder is written")
 
-    c = sub.add_parser("compare", parents=[common], help="several criteria x seeds, then Fig. 1 and the RSI table")
+    c = sub.add_parser("compare", parents=[common, scale], help="several criteria x seeds, then Fig. 1 and the RSI table")
     c.add_argument("--criteria", default=",".join(criteria.available()),
                    help="comma-separated criteria (default: all six)")
     c.add_argument("--preset", default="quick", help="paper, quick or smoke (default: quick)")
@@ -78,7 +92,7 @@ def _parser() -> argparse.ArgumentParser:
                         "and continue unfinished ones from their checkpoints")
     c.add_argument("--overwrite", action="store_true", help="train every run again, replacing existing folders")
 
-    b = sub.add_parser("benchmark", help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
+    b = sub.add_parser("benchmark", parents=[scale], help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
     b.add_argument("--domain", required=True, choices=["gymic", "atari", "mujoco"])
     b.add_argument("--envs", default=None, help="comma-separated subset of the domain's games or tasks "
                    "(default: all: the 56 games, the 6 tasks)")
@@ -124,7 +138,8 @@ def cmd_run(args) -> int:
     from .runs import run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
     run_dir = _out_dir(args.out, "runs") / run_name(cfg)
-    result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint)
+    result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint,
+                   device=args.device)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
           f"final reward {s['final_reward']:.2f}, {s['sps']} env steps/s")
@@ -141,7 +156,8 @@ def cmd_compare(args) -> int:
     out = _out_dir(args.out, f"runs/compare-{configs[0].env.replace(':', '-')}-{args.preset}")
     failed = None
     try:
-        results = compare(configs, out, jobs=args.jobs, resume=args.resume, overwrite=args.overwrite)
+        results = compare(configs, out, jobs=args.jobs, resume=args.resume, overwrite=args.overwrite,
+                          **_scale(args))
     except RunsFailed as e:
         failed, results = e, [r for r in e.results if r is not None]
     if not results:
@@ -169,6 +185,12 @@ def _report_failures(failures, out: Path) -> int:
     return 1 if failures else 0
 
 
+def _scale(args) -> dict:
+    """The executor and device options that compare and benchmark share."""
+    return dict(executor=args.executor, ray_address=args.ray_address, gpus_per_run=args.gpus_per_run,
+                device=args.device, checkpoint_dir=args.checkpoint_dir)
+
+
 def _shard(text: str) -> tuple[int, int]:
     try:
         k, n = (int(x) for x in text.split("/"))
@@ -184,7 +206,7 @@ def cmd_benchmark(args) -> int:
                        criteria=_names(args.criteria), preset=args.preset, seeds=args.seeds,
                        shard=_shard(args.shard), out=_out_dir(args.out, f"runs/benchmark-{args.domain}-{args.preset}"),
                        overrides=_overrides(args.set),
-                       jobs=args.jobs, dry_run=args.dry_run)
+                       jobs=args.jobs, dry_run=args.dry_run, **_scale(args))
     plan = report.plan
     envs, crits, seeds = plan.shape
     k, n = _shard(args.shard)

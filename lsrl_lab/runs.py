@@ -16,6 +16,7 @@ import json
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import tempfile
 import warnings
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics
+from . import devices, metrics
 from .checkpoint import Checkpoints
 from .config import Config, make_config
 from .envs import make_env
@@ -83,8 +84,8 @@ class RunResult:
                 "sps": round(self.config.total_steps / self.wall_time, 1) if self.wall_time else None}
 
 
-def versions() -> dict:
-    """What a result needs to be traced: library versions, Python, and the git commit if any."""
+def versions(device=None) -> dict:
+    """What a result needs to be traced: library versions, Python, the git commit if any, and the device."""
     import gymnasium
     import torch
 
@@ -103,6 +104,8 @@ def versions() -> dict:
             text=True, timeout=5).stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         out["git_commit"] = None
+    if device is not None:
+        out["device"] = devices.describe(device)
     return out
 
 
@@ -119,16 +122,17 @@ def run_name(config: Config) -> str:
     return f"{name}-{digest}"
 
 
-def build_agent(config: Config, env):
-    """The agent the config names, sized for env's frames and actions."""
+def build_agent(config: Config, env, device="auto"):
+    """The agent the config names, sized for env's frames and actions, its networks on `device`."""
+    device = devices.resolve_device(device)
     if config.algo == "sac":
         from .agents.sac import SACAgent
         return SACAgent(config.agent, env.observation_space.shape, env.action_space.low,
-                        env.action_space.high, seed=config.seed)
+                        env.action_space.high, seed=config.seed, device=device)
     from .agents.rainbow import RainbowAgent
     return RainbowAgent(config.agent, env.observation_space.shape, env.action_space.n,
                         total_steps=config.total_steps, seed=config.seed,
-                        frame_dtype=env.observation_space.dtype)
+                        frame_dtype=env.observation_space.dtype, device=device)
 
 
 def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
@@ -139,7 +143,8 @@ def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
 
 def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress: bool = True,
           torch_threads: int = 1, resume: bool = False, overwrite: bool = False,
-          checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False) -> RunResult:
+          checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False,
+          device: str = "auto", deterministic: bool = True) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
@@ -150,6 +155,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     checkpoint (or returns the finished run folder of this config). An existing run folder or
     checkpoint is never replaced silently: pass resume=True to keep it or overwrite=True to start over.
     Checkpoints are removed once the run folder is written (keep_checkpoint=True keeps the final one).
+    `device` ("auto": CUDA when available, else CPU; see `devices`) is where the networks live; it is
+    recorded in the run's versions. On CUDA, `deterministic` turns on deterministic kernels.
     """
     import torch
     from threadpoolctl import threadpool_limits
@@ -158,13 +165,16 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     if not isinstance(config, Config):
         raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
     require(is_count(torch_threads), f"torch_threads must be a positive integer, got {torch_threads!r}")
+    device = devices.resolve_device(device)
     checkpoints = _checkpoints(config, run_dir, checkpoint_dir, keep_checkpoint, resume, overwrite)
     if resume and (done := finished_run(config, None if run_dir is None else Path(run_dir))) is not None:
         return done
     torch.set_num_threads(torch_threads)
+    if deterministic:
+        devices.make_deterministic(device)
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     env = _with_fault(env, config)
-    agent = build_agent(config, env)
+    agent = build_agent(config, env, device)
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
                unit="step", disable=not progress, leave=False)
     try:
@@ -185,7 +195,7 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         eval_curve=out.eval_curve, episode_returns=out.episode_returns,
         trace=np.column_stack([np.asarray(log.trace_steps, dtype=np.float64),
                                np.asarray(log.trace_values, dtype=np.float64)]).reshape(-1, 2),
-        updates=out.updates, wall_time=out.wall_time, versions=versions())
+        updates=out.updates, wall_time=out.wall_time, versions=versions(device))
     if run_dir is not None:
         save_run(result, run_dir)
     if checkpoints is not None:
@@ -213,10 +223,12 @@ def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resu
 
 
 class _FaultAt:
-    """Test hook (LSRL_FAULT="<run-name part>@<env step>"): the env raises at that step in matching runs."""
+    """Test hook, LSRL_FAULT="<run-name part>@<n>[:kill]": in matching runs the env raises once this process
+    has taken n env steps; with ":kill" the process SIGKILLs itself instead (a lost worker). The count is
+    the process's own, so a run resumed from a checkpoint less than n steps before its end finishes."""
 
-    def __init__(self, env, step: int):
-        self.env, self.step_at, self.steps = env, step, 0
+    def __init__(self, env, step: int, kill: bool):
+        self.env, self.step_at, self.kill, self.steps = env, step, kill, 0
 
     def __getattr__(self, name):
         return getattr(self.env, name)
@@ -224,16 +236,19 @@ class _FaultAt:
     def step(self, action):
         self.steps += 1
         if self.steps >= self.step_at:
+            if self.kill:
+                os.kill(os.getpid(), signal.SIGKILL)
             raise RuntimeError(f"fault injected by LSRL_FAULT at env step {self.steps}")
         return self.env.step(action)
 
 
 def _with_fault(env, config: Config):
     spec = os.environ.get("LSRL_FAULT", "")
+    spec, kill = (spec[:-5], True) if spec.endswith(":kill") else (spec, False)
     part, _, step = spec.rpartition("@")
     if not spec or part not in run_name(config) or not step.isdigit():
         return env
-    return _FaultAt(env, int(step))
+    return _FaultAt(env, int(step), kill)
 
 
 # --- run folders ----------------------------------------------------------------------------------

@@ -5,6 +5,7 @@ import re
 import sys
 
 import pytest
+import torch
 
 import lsrl_lab
 from lsrl_lab.cli import main
@@ -52,6 +53,15 @@ CLI_CASES = [
     (COMPARE + ["--criteria", "none,fix", "--seeds", "0", "0"], "seed 0 is listed twice"),
     (COMPARE + ["--criteria", "none,none"], "criterion none is listed twice"),
     (COMPARE + ["--criteria", "none,fix", "--jobs", "0"], "jobs must be >= 1"),
+    # executors and devices
+    (RUN + ["--criterion", "none", "--device", "tpu"], "unknown device 'tpu'"),
+    (COMPARE + ["--criteria", "none", "--device", "gpu"], "unknown device 'gpu'"),
+    (COMPARE + ["--criteria", "none", "--ray-address", "auto"], "--ray-address needs --executor ray"),
+    (COMPARE + ["--criteria", "none", "--executor", "ray", "--gpus-per-run", "-1"], "--gpus-per-run needs"),
+    (COMPARE + ["--criteria", "none", "--gpus-per-run", "0.5"], "--gpus-per-run needs --executor ray"),
+    (["benchmark", "--domain", "gymic", "--executor", "dask"], "invalid choice: 'dask'"),
+    *([(RUN + ["--criterion", "none", "--device", "cuda"], "sees no CUDA GPU")]
+      if not torch.cuda.is_available() else []),
 ]
 
 
@@ -83,6 +93,14 @@ def test_bad_api_values_are_one_clear_error(overrides, pattern):
 
 
 # --- outputs --------------------------------------------------------------------------------------------
+
+def test_the_ray_executor_without_ray_names_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if the cluster extra were not installed
+    rc = main(COMPARE + ["--criteria", "none", "--executor", "ray"])
+    _assert_one_clear_line(capsys, rc, r'needs Ray, an optional extra \(pip install -e "\.\[cluster\]"')
+    assert list(tmp_path.iterdir()) == []
+
 
 def test_out_that_is_a_file(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)

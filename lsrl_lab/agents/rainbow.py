@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..devices import to_device
 from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
 from ..interface import POLICY_LAYER
@@ -118,8 +119,8 @@ def project_distribution(next_probs: torch.Tensor, returns: torch.Tensor, discou
     lower, upper = b.floor(), b.ceil()
     w_lower = (upper - b) + (lower == upper).to(b.dtype)
     w_upper = b - lower
-    offset = (torch.arange(len(b)) * atoms)[:, None]
-    target = torch.zeros(len(b) * atoms, dtype=next_probs.dtype)
+    offset = (torch.arange(len(b), device=b.device) * atoms)[:, None]
+    target = torch.zeros(len(b) * atoms, dtype=next_probs.dtype, device=b.device)
     target.index_add_(0, (lower.long() + offset).flatten(), (next_probs * w_lower).flatten())
     target.index_add_(0, (upper.long() + offset).flatten(), (next_probs * w_upper).flatten())
     return target.view(len(b), atoms)
@@ -136,8 +137,9 @@ class RainbowAgent:
     action_dim = 1  # psi's action part is the scalar action index
 
     def __init__(self, config: RainbowConfig, frame_shape, num_actions: int, total_steps: int,
-                 seed: int = 0, frame_dtype=np.float32):
+                 seed: int = 0, frame_dtype=np.float32, device: str | torch.device = "cpu"):
         self.config = config
+        self.device = torch.device(device)
         self.num_actions = int(num_actions)
         self.total_steps = int(total_steps)
         self.stack = config.stack
@@ -151,11 +153,13 @@ class RainbowAgent:
         for net in (self.deployed, self.target):
             net.load_state_dict(self.online.state_dict())
             net.requires_grad_(False)
+        for net in (self.online, self.deployed, self.target):  # initialised on the CPU: the same weights anywhere
+            net.to(self.device)
         self._deployed_params = list(self.deployed.parameters())
         self._online_params = list(self.online.parameters())
         kwargs = {"fused": True} if config.fused_adam else {}
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, eps=config.adam_eps, **kwargs)
-        self.support = torch.linspace(config.v_min, config.v_max, config.atoms)
+        self.support = torch.linspace(config.v_min, config.v_max, config.atoms, device=self.device)
         rng = np.random.default_rng(seed)
         self.replay = PrioritizedReplay(
             config.replay_capacity, frame_shape, frame_dtype, stack=config.stack,
@@ -175,7 +179,7 @@ class RainbowAgent:
     def act(self, obs: np.ndarray, deterministic: bool = False) -> int:
         """Greedy action of the deployed policy on expected Q (no noise, no epsilon: always deterministic)."""
         with torch.inference_mode():
-            probs = self.deployed(torch.from_numpy(obs).unsqueeze(0))
+            probs = self.deployed(to_device(obs, self.device).unsqueeze(0))
             return int((probs[0] * self.support).sum(-1).argmax())
 
     # --- learning ----------------------------------------------------------------------------
@@ -204,23 +208,24 @@ class RainbowAgent:
 
     def learn(self, batch) -> float:
         """Distributional double-Q loss with importance weights; priorities become the per-sample loss."""
-        obs = torch.from_numpy(batch.obs)            # frames in the replay's dtype: the encoder converts
-        next_obs = torch.from_numpy(batch.next_obs)
-        actions = torch.from_numpy(batch.action).long()
-        rows = torch.arange(len(actions))
+        dev = self.device  # the replay is in host memory: each field crosses once (devices.to_device)
+        obs = to_device(batch.obs, dev)              # frames in the replay's dtype: the encoder converts
+        next_obs = to_device(batch.next_obs, dev)
+        actions = to_device(batch.action, dev).long()
+        rows = torch.arange(len(actions), device=dev)
         with torch.no_grad():
             best = (self.online(next_obs) * self.support).sum(-1).argmax(1)   # double-Q: online picks
             next_probs = self.target(next_obs)[rows, best]                      # target evaluates
-            target = project_distribution(next_probs, torch.from_numpy(batch.returns),
-                                          torch.from_numpy(batch.discount), self.support)
+            target = project_distribution(next_probs, to_device(batch.returns, dev),
+                                          to_device(batch.discount, dev), self.support)
         log_p = self.online(obs, log=True)[rows, actions]
         per_sample = -(target * log_p).sum(1)
-        loss = (torch.from_numpy(batch.weights) * per_sample).mean()
+        loss = (to_device(batch.weights, dev) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
         self.optimizer.step()
-        self.replay.update_priorities(batch.idx, per_sample.detach().numpy())
+        self.replay.update_priorities(batch.idx, per_sample.detach().cpu().numpy())
         self.updates += 1
         self.last_loss = loss.item()
         return self.last_loss
@@ -247,7 +252,7 @@ class RainbowAgent:
 
     # --- what the criteria read (Alg. 2; interface.CriterionView) -----------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
-        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng))
+        return to_device(self.replay.recent_states(batch_size, recent, rng), self.device)
 
     def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
         """Expected Q per action (layer "policy"), or the features f(x) at "encoder" / "hidden"."""

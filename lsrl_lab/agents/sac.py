@@ -36,6 +36,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from ..devices import to_device
 from ..errors import is_count, require
 from ..interface import FEATURE_LAYERS, POLICY_LAYER
 from ..replay import Batch, UniformReplay
@@ -200,7 +201,8 @@ class SACAgent:
 
     action_kind = "continuous"
 
-    def __init__(self, config: SACConfig, obs_shape, action_low, action_high, seed: int = 0):
+    def __init__(self, config: SACConfig, obs_shape, action_low, action_high, seed: int = 0,
+                 device: str | torch.device = "cpu"):
         low = np.asarray(action_low, dtype=np.float64)
         high = np.asarray(action_high, dtype=np.float64)
         require(low.ndim == 1 and low.shape == high.shape and low.size > 0,
@@ -208,15 +210,17 @@ class SACAgent:
         require(bool(np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)),
                 f"action bounds must be finite with low < high, got low={low}, high={high}")
         self.config = config
+        self.device = dev = torch.device(device)
         self.stack = config.stack
         self.frame_dtype = np.float32
         self.obs_shape = (config.stack, *obs_shape)
         self.obs_dim = int(np.prod(self.obs_shape))
         self.action_dim = act_dim = int(low.size)
         self.action_low, self.action_high = low.astype(np.float32), high.astype(np.float32)
-        self._low_t, self._high_t = torch.from_numpy(self.action_low), torch.from_numpy(self.action_high)
-        self._center = torch.from_numpy(((high + low) / 2).astype(np.float32))
-        self._half_range = torch.from_numpy(((high - low) / 2).astype(np.float32))
+        self._low_t, self._high_t = (torch.from_numpy(self.action_low).to(dev),
+                                     torch.from_numpy(self.action_high).to(dev))
+        self._center = torch.from_numpy(((high + low) / 2).astype(np.float32)).to(dev)
+        self._half_range = torch.from_numpy(((high - low) / 2).astype(np.float32)).to(dev)
 
         rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):  # seeded initialisation that leaves torch's global RNG alone
@@ -227,6 +231,8 @@ class SACAgent:
             if config.init == "xavier":
                 for net in (self.online, self.q1, self.q2):
                     net.apply(_xavier)
+        for net in (self.online, self.q1, self.q2):  # initialised on the CPU: the same weights on any device
+            net.to(dev)
         # the Jacobian of the scaling to env units, subtracted from every log pi (log_prob="env")
         self._log_scale = float(torch.log(self._half_range).sum()) if config.log_prob == "env" else 0.0
         self.deployed = copy.deepcopy(self.online)
@@ -243,7 +249,8 @@ class SACAgent:
         self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=config.lr, **kwargs)
 
         self.rng = rng  # warm-up actions
-        self.generator = torch.Generator().manual_seed(int(rng.integers(2**62)))  # the actors' sampling
+        # the actors' sampling; it draws on the CPU, so a seed gives the same noise on any device
+        self.generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
         self.replay = UniformReplay(
             config.replay_capacity, tuple(obs_shape), np.float32, stack=config.stack, multi_step=1,
             gamma=config.gamma, action_shape=(act_dim,), action_dtype=np.float32, seed=int(rng.integers(2**31)))
@@ -271,16 +278,16 @@ class SACAgent:
         if not deterministic and self.env_steps < self.config.learning_starts:
             return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
         with torch.inference_mode():
-            x = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)
+            x = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1).to(self.device)
             *hidden, (w, b) = self._deployed_layers  # self.deployed(x) minus nn.Module call overhead
             for hw, hb in hidden:
                 x = torch.relu(F.linear(x, hw, hb))
             mean, log_std = F.linear(x, w, b).chunk(2, dim=-1)
             if not deterministic:
-                noise = torch.randn(mean.shape, generator=self.generator)
+                noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
                 log_std = log_std.clamp(self.config.log_std_min, self.config.log_std_max)
                 mean = torch.addcmul(mean, log_std.exp(), noise)
-            return self._to_env(torch.tanh(mean[0])).numpy()
+            return self._to_env(torch.tanh(mean[0])).cpu().numpy()
 
     # --- learning --------------------------------------------------------------------------------
     def observe(self, obs: np.ndarray, action, reward: float, next_frame: np.ndarray, h: int,
@@ -316,12 +323,13 @@ class SACAgent:
         "log_prob": mean log pi of the actor's fresh actions}.
         """
         c = self.config
-        obs = torch.from_numpy(batch.obs).flatten(1).float()
-        next_obs = torch.from_numpy(batch.next_obs).flatten(1).float()
-        action = (torch.from_numpy(batch.action) - self._center) / self._half_range  # env units -> [-1, 1]
-        reward = torch.from_numpy(batch.returns)
-        discount = torch.from_numpy(batch.discount)
-        noise = torch.randn((2, len(reward), self.action_dim), generator=self.generator)
+        dev = self.device  # the replay is in host memory: each field crosses once (devices.to_device)
+        obs = to_device(batch.obs, dev).flatten(1).float()
+        next_obs = to_device(batch.next_obs, dev).flatten(1).float()
+        action = (to_device(batch.action, dev) - self._center) / self._half_range  # env units -> [-1, 1]
+        reward = to_device(batch.returns, dev)
+        discount = to_device(batch.discount, dev)
+        noise = torch.randn((2, len(reward), self.action_dim), generator=self.generator).to(dev)
 
         with torch.no_grad():  # a' ~ pi_onl(x') and the target twins
             mean, log_std = self.online(next_obs)
@@ -376,7 +384,7 @@ class SACAgent:
 
     # --- what the criteria read (Alg. 2; interface.CriterionView) -------------------------------------
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
-        return torch.from_numpy(self.replay.recent_states(batch_size, recent, rng)).float()
+        return to_device(self.replay.recent_states(batch_size, recent, rng), self.device).float()
 
     def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
         """[mean; log_std] of the actor's pre-tanh Gaussian (layer "policy"), or its last hidden layer.
