@@ -52,10 +52,10 @@ def env_seconds_per_step(env_name: str, n: int) -> float:
     return (time.perf_counter() - t) / n
 
 
-def filled_agent(config, steps: int):
+def filled_agent(config, steps: int, device: str = "cpu"):
     """An agent whose replay holds `steps` random transitions of the config's env; returns (agent, obs)."""
     env = make_env(config.env)
-    agent = build_agent(config, env)
+    agent = build_agent(config, env, device)
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
     env.action_space.seed(1)
     obs, h = stacker.reset(env.reset(seed=1)[0]), 0
@@ -81,9 +81,10 @@ def act_seconds(agent, obs, n: int) -> float:
 def update_seconds(agent, n: int) -> float:
     """One gradient update alone, sampling included."""
     batch = agent.config.minibatch_size
+    beta = (0.5,) if agent.action_kind == "discrete" else ()  # the prioritized replay takes PER's beta
     t = time.perf_counter()
     for _ in range(n):
-        agent.learn(agent.replay.sample(batch, 0.5))
+        agent.learn(agent.replay.sample(batch, *beta))
     return (time.perf_counter() - t) / n
 
 

@@ -798,10 +798,11 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
 #   change it).
 # * It **resumes**: a run whose folder already holds the same config is skipped
 #   (`lsrl_lab.compare(..., resume=True)`), so after an interruption you rerun the same command. A
-#   run writes its folder only when it completes (atomically) and keeps no mid-run checkpoints, so an
-#   interrupted *run* leaves nothing and starts again from step 0 — up to a run's ~13 h lost.
+#   run writes its folder only when it completes (atomically), and saves its whole state every 100K
+#   agent steps (`docs/checkpoints.md`), so an interrupted *run* continues from its newest checkpoint
+#   and loses at most those 100K steps (about half an hour here), not its ~13 h.
 # * `--shard K/N` trains only every N-th run of the list, starting at the K-th: N machines sharing one
-#   results folder each take a slice. `--envs Pong,Breakout` restricts it to some games, `--criteria`
+#   results folder each take a slice (a Slurm array job without Ray: job K runs shard K/N). `--envs Pong,Breakout` restricts it to some games, `--criteria`
 #   and `--seeds` to some criteria and seeds, and `--dry-run` lists the runs still to do.
 # * When every run of the benchmark is in the folder, it prints the domain's RSI row (Table 1, with
 #   the mean and median human-normalised score per criterion), writes it to `rsi_table.txt`, and draws
@@ -830,7 +831,33 @@ BENCH_DIR = Path("..") / "runs" / "benchmark-atari-paper"       # the command's 
 plan = lsrl_lab.batch.plan_benchmark("atari", preset="paper", seeds=(0, 1, 2), out=BENCH_DIR)  # what the command plans
 print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finished in {BENCH_DIR}")
 
-# ### 5.3 Figs. 3 and 4 from the run folders
+# %% [markdown]
+# ### 5.3 On a cluster: Ray
+#
+# Sharding by hand leaves the scheduling to you, and nothing retries a preempted run. With the
+# `cluster` extra (`pip install -e ".[cluster]"`), the same command submits every run as one Ray task
+# ([`docs/cluster.md`](../docs/cluster.md)):
+#
+# ```bash
+# ray start --head                                   # head node; `ray start --address HEAD:6379` on the others
+# lsrl-lab benchmark --domain atari --preset paper --executor ray --ray-address auto \
+#     --out results/atari --checkpoint-dir /shared/lsrl-checkpoints
+# ```
+#
+# * **Submit**: each task asks for one CPU (its torch thread) and, with `--device cuda`,
+#   `--gpus-per-run` GPUs (default 1; 0.25 lets four runs share a card). Ray places them as nodes free up.
+# * **Watch**: one bar for the batch (done / running / failed, ETA), and Ray's dashboard on the head node.
+# * **Collect**: each task returns its run record and the driver writes the run folder under `--out`,
+#   so results need no shared disk; the checkpoints do (`--checkpoint-dir` on storage every node sees),
+#   because a task whose node dies is retried, up to 3 times, from the run's newest checkpoint, and ends
+#   bit-identical to an uninterrupted run. A run that raises is recorded as failed and not retried.
+# * **Report**: when every run is in, the same RSI row and figures as above.
+#
+# With the ~16 000 core-hours of section 5.1, a cluster of 500 cores takes about 32 hours; the updates
+# are ~90% of a run's cost, which is what a GPU (`--device auto` picks one where there is one) speeds up.
+
+# %% [markdown]
+# ### 5.4 Figs. 3 and 4 from the run folders
 #
 # Once runs exist, `lsrl_lab.runs.load_runs(folder)` reads every complete run folder under a folder
 # (sub-folders included), and three calls give the paper's Atari results — the ones the `benchmark`
@@ -914,6 +941,6 @@ print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loa
 #    --out runs/atari-smoke` (12 runs; measured here one at a time: about 13 s per Pong run, 110 s per
 #    Breakout run). Interrupt it half-way with Ctrl-C and run it again: which runs does it skip? Open
 #    its `fig3_atari_mean.png`, `grid_atari.png` and `rsi_table.txt`, and compare them with section
-#    5.3's calls on `lsrl_lab.runs.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
+#    5.4's calls on `lsrl_lab.runs.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
 #    run takes 8 times as long as a Pong one (hint: section 1.6, and what an untrained greedy policy
 #    does in the evaluation env after its first life loss).

@@ -1,0 +1,64 @@
+"""Devices (lsrl_lab/devices.py): "auto" picks CUDA only where there is one, the replay stays in host memory,
+the device is recorded with the run, and on a GPU the same seed gives the same run twice (skipped on CPU)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import lsrl_lab
+from conftest import assert_same_run
+from lsrl_lab.devices import resolve_device, to_device
+from lsrl_lab.errors import LsrlError
+
+cuda = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+
+
+def test_auto_is_cuda_exactly_when_torch_sees_a_gpu():
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    assert resolve_device("cpu") == torch.device("cpu")
+
+
+@pytest.mark.parametrize("spec", ["gpu", "cuda:x", "CPU", "", 0])
+def test_unknown_device_names_are_refused(spec):
+    with pytest.raises(LsrlError, match="unknown device"):
+        resolve_device(spec)
+
+
+def test_on_the_cpu_a_batch_is_not_copied():
+    array = np.arange(6, dtype=np.float32)
+    tensor = to_device(array, torch.device("cpu"))
+    array[0] = 42.0
+    assert tensor[0] == 42.0  # the replay's memory, shared
+
+
+def test_the_device_is_recorded_with_the_run_and_the_agent_lives_there(tmp_path):
+    cfg = lsrl_lab.make_config("gymic", "feature", preset="smoke")
+    lsrl_lab.train(cfg, tmp_path / "run", progress=False, device="cpu")
+    versions = json.loads((tmp_path / "run" / "config.json").read_text())["versions"]
+    assert versions["device"] == "cpu"
+    env = lsrl_lab.envs.make_env("mujoco:Hopper")
+    agent = lsrl_lab.runs.build_agent(lsrl_lab.make_config("mujoco:Hopper", "none", preset="smoke"), env, "cpu")
+    assert {p.device.type for p in agent.online.parameters()} == {"cpu"}
+    assert agent.replay.state_dict()["frames"].__class__ is np.ndarray  # host memory, whatever the device
+
+
+@cuda
+@pytest.mark.parametrize("env", ["gymic", "mujoco:Hopper"])
+def test_on_a_gpu_the_same_seed_gives_the_same_run(env):
+    cfg = lsrl_lab.make_config(env, "feature", preset="smoke")
+    first = lsrl_lab.train(cfg, progress=False, device="cuda")
+    assert first.versions["device"].startswith("cuda:")
+    assert_same_run(first, lsrl_lab.train(cfg, progress=False, device="cuda"))
+
+
+@cuda
+def test_a_gpu_checkpoint_resumes_to_the_same_run(tmp_path, monkeypatch):
+    cfg = lsrl_lab.make_config("gymic", "policy", preset="smoke", checkpoint_every=500)
+    reference = lsrl_lab.train(cfg, progress=False, device="cuda")
+    monkeypatch.setenv("LSRL_FAULT", f"{lsrl_lab.runs.run_name(cfg)}@1200")
+    with pytest.raises(RuntimeError, match="fault injected"):
+        lsrl_lab.train(cfg, tmp_path / "run", progress=False, device="cuda")
+    monkeypatch.delenv("LSRL_FAULT")
+    assert_same_run(reference, lsrl_lab.train(cfg, tmp_path / "run", progress=False, device="cuda", resume=True))
