@@ -6,6 +6,8 @@ Public entry points:
     result = lsrl_lab.train(cfg)      # RunResult: switch_steps, switching_cost, eval_curve, ...
     lsrl_lab.compare([cfg, ...], "runs/mine", jobs=2)
     lsrl_lab.benchmark("mujoco", preset="paper", seeds=(0, 1, 2))
+    lsrl_lab.report("results/gymic")  # Table 1's row, the tables and figures, from run folders
+    lsrl_lab.lab(MyCriterion, domain="gymic")  # a criterion of your own, placed in the shipped row
 
 Envs: "gymic", "atari:<Game>" (the 56 games, e.g. "atari:Pong"; needs the atari extra) and
 "mujoco:<Task>" (Swimmer, HalfCheetah, Ant, Walker2d, Hopper, Humanoid; needs the mujoco extra).
@@ -20,6 +22,8 @@ from . import batch, criteria, envs, metrics, results, runs  # noqa: E402  (envs
 from .batch import benchmark, compare  # noqa: E402
 from .config import Config, make_config  # noqa: E402
 from .runs import RunResult, load_run, load_runs, train  # noqa: E402
+from .reporting import report  # noqa: E402
+from .criterion_lab import lab  # noqa: E402
 
 __all__ = ["Config", "RunResult", "batch", "benchmark", "compare", "criteria", "envs", "load_run", "load_runs",
-           "make_config", "metrics", "results", "runs", "train", "__version__"]
+           "lab", "make_config", "metrics", "report", "results", "runs", "train", "__version__"]

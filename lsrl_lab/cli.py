@@ -106,6 +106,24 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[], help="override config fields by name")
     b.add_argument("--dry-run", action="store_true", help="list the runs still to do and stop")
 
+    rp = sub.add_parser("report", help="Table 1's row, the per-task tables, the sigma sweep, the t-tests and "
+                        "the figures, from run folders")
+    rp.add_argument("folders", nargs="+", help="folders of run folders, e.g. results/gymic")
+    rp.add_argument("--out", default=None, help="where the tables and figures go (default: <folder>/report)")
+    rp.add_argument("--score", default="raw", choices=["raw", "hns"], help="Atari: the scale of RSI's reward "
+                    "test, raw game scores or human-normalised (default: raw)")
+
+    lb = sub.add_parser("lab", help="train your own criterion at the shipped runs' settings and place it in "
+                        "their Table 1 row")
+    lb.add_argument("file", help="a .py file defining a Criterion subclass")
+    lb.add_argument("--domain", default="gymic", choices=["gymic", "atari", "mujoco"])
+    lb.add_argument("--name", default=None, help="which criterion, if the file defines several")
+    lb.add_argument("--results", default=None, help="the run folders to compare with (default: the shipped "
+                    "results/<domain>)")
+    lb.add_argument("--seeds", type=int, nargs="+", default=None, help="a subset of the shipped seeds (default: all)")
+    lb.add_argument("--out", default=None, help="where your runs go (default: runs/lab-<name>-<domain>)")
+    lb.add_argument("--dry-run", action="store_true", help="check the comparison is fair, list the runs, stop")
+
     e = sub.add_parser("exercises", help="generate exercises/ from solutions/, or check it is up to date")
     e.add_argument("action", choices=["build", "check"])
     e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
@@ -223,6 +241,35 @@ def cmd_benchmark(args) -> int:
     return _report_failures(report.failures, plan.out)
 
 
+def cmd_report(args) -> int:
+    from .reporting import report
+    for folder in args.folders:
+        if not Path(folder).is_dir():
+            raise LsrlError(f"no folder {folder} (give folders of run folders, e.g. results/gymic)")
+    out = _out_dir(args.out, str(Path(args.folders[0]) / "report") if len(args.folders) == 1 else "report")
+    print(report(*args.folders, out=out, score=args.score).text)
+    return 0
+
+
+def cmd_lab(args) -> int:
+    from .criterion_lab import lab, load_criterion_file
+    from .runs import run_name
+    cls = load_criterion_file(args.file, args.name)
+    out = None if args.out is None else _out_dir(args.out, args.out)
+    result = lab(cls, args.domain, results=args.results, seeds=args.seeds, out=out, dry_run=args.dry_run)
+    plan = result.plan
+    print(f"{cls.name}: {len(plan.configs)} run(s) at the settings of {len(plan.shipped)} shipped runs "
+          f"({plan.configs[0].preset} preset, {plan.configs[0].total_steps:,} steps, seeds "
+          f"{', '.join(str(c.seed) for c in plan.configs)}) into {plan.out}")
+    if args.dry_run:
+        print("\n".join(f"  {run_name(c)}" for c in plan.configs))
+        return 0
+    print(result.table)
+    print(result.text)
+    print(f"figure: {result.figure}")
+    return 0
+
+
 def cmd_exercises(args) -> int:
     from . import course
     if args.action == "build":
@@ -243,7 +290,8 @@ def main(argv=None) -> int:
     except SystemExit as e:  # --help (0) or a one-line usage error (2), already printed
         return int(e.code or 0)
     try:
-        commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises}
+        commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises,
+                    "report": cmd_report, "lab": cmd_lab}
         return commands[args.command](args)
     except LsrlError as e:
         print(f"lsrl-lab: error: {e}", file=sys.stderr)

@@ -12,7 +12,7 @@ from . import criteria, metrics
 from .errors import LsrlError
 from .runs import RunResult
 
-__all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table"]
+__all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table", "domain_table", "group_by_env"]
 
 
 def _paper_order() -> dict[str, int]:
@@ -58,7 +58,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def summarize_domain(results: list[RunResult], reference: str = "none", sigma: float = 0.2,
-                     score: str = "raw") -> list[dict]:
+                     score: str = "raw", log: bool = True) -> list[dict]:
     """Table 1 for a domain: per env, seed-averaged R and C; RSI per env; its average over the envs.
 
     One row per criterion with `rsi` (C-hat = the None run's measured cost) and `rsi_env_steps`
@@ -66,28 +66,13 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
     and the mean switching cost relative to None's. Every env needs the same criteria. On Atari,
     `score` says on which scale RSI's reward test is taken: "raw" game scores (the default) or "hns",
     human-normalised ones; the paper does not say, and the test is not shift-invariant, so the two can
-    differ (protocol §5).
+    differ (protocol §5). `log=False` gives the no-log RSI of App. C.1 instead of Eq. 2's.
     """
-    if score not in ("raw", "hns"):
-        raise LsrlError(f"score must be 'raw' or 'hns', got {score!r} (hns: human-normalised Atari scores)")
-    by_env: dict[str, list[RunResult]] = {}
-    for r in results:
-        by_env.setdefault(r.config.env, []).append(r)
-    if not by_env:
-        raise LsrlError("no runs to summarize")
-    table, steps = {}, {}
-    for env, runs in by_env.items():
-        crits: dict[str, list[RunResult]] = {}
-        for r in runs:
-            crits.setdefault(r.config.criterion, []).append(r)
-        if reference not in crits:
-            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
-        table[env] = {c: (_reward(env, rs, score), float(np.mean([r.switching_cost for r in rs])))
-                      for c, rs in crits.items()}
-        steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
+    by_env = group_by_env(results)
+    table, steps = domain_table(results, reference, score)
     try:
-        measured = metrics.rsi_table(table, reference=reference, sigma=sigma)
-        per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, ref_cost=steps)
+        measured = metrics.rsi_table(table, reference=reference, sigma=sigma, log=log)
+        per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, log=log, ref_cost=steps)
     except ValueError as e:
         raise LsrlError(f"cannot average RSI over the domain: {e}") from None
     order = _paper_order()
@@ -102,6 +87,35 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
             row.update(hns_mean=hns["mean"], hns_median=hns["median"])
         rows.append(row)
     return rows
+
+
+def group_by_env(results: list[RunResult]) -> dict[str, list[RunResult]]:
+    """The runs of each env, in the order the envs first appear."""
+    by_env: dict[str, list[RunResult]] = {}
+    for r in results:
+        by_env.setdefault(r.config.env, []).append(r)
+    if not by_env:
+        raise LsrlError("no runs to summarize")
+    return by_env
+
+
+def domain_table(results: list[RunResult], reference: str = "none",
+                 score: str = "raw") -> tuple[dict[str, dict[str, tuple[float, float]]], dict[str, float]]:
+    """{env: {criterion: (seed-mean R, seed-mean C)}} as `metrics.rsi_table` takes it, and each env's
+    K minus warm-up (the env-steps convention for C-hat)."""
+    if score not in ("raw", "hns"):
+        raise LsrlError(f"score must be 'raw' or 'hns', got {score!r} (hns: human-normalised Atari scores)")
+    table, steps = {}, {}
+    for env, runs in group_by_env(results).items():
+        crits: dict[str, list[RunResult]] = {}
+        for r in runs:
+            crits.setdefault(r.config.criterion, []).append(r)
+        if reference not in crits:
+            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
+        table[env] = {c: (_reward(env, rs, score), float(np.mean([r.switching_cost for r in rs])))
+                      for c, rs in crits.items()}
+        steps[env] = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in crits[reference]]))
+    return table, steps
 
 
 def _reward(env: str, runs: list[RunResult], score: str, criterion: str | None = None) -> float:

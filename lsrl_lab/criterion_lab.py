@@ -1,0 +1,198 @@
+"""The criterion lab: a seventh criterion placed in the shipped results without rerunning them.
+
+    lsrl-lab lab path/to/my_criterion.py --domain gymic
+    lsrl_lab.lab(MyCriterion, domain="gymic")
+
+It registers the user's criterion class, reads the shipped run folders (`results/<domain>/`, or any
+folder of run folders), and trains the new criterion at exactly the settings those runs record
+(env, preset, budget, agent, seeds), then prints where it lands in Table 1's row and draws it in the
+domain's figure next to the shipped criteria. It refuses, before training, when the comparison would
+not be fair: shipped runs made by another library version, runs whose settings differ from each other
+or from what this library's preset gives now. Taught at the end of notebooks/06_rsi_and_results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import inspect
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from . import __version__, criteria, plots
+from .config import Config, make_config
+from .criteria.base import Criterion
+from .envs import domain_of
+from .errors import LsrlError, require
+from .results import format_domain_table, summarize_domain
+from .runs import RunResult, load_runs, run_name
+
+__all__ = ["lab", "load_criterion_file", "shipped_results", "LabPlan", "LabReport"]
+
+
+def shipped_results(domain: str) -> Path:
+    """The results this repository ships for a domain: <repository>/results/<domain>."""
+    return Path(__file__).resolve().parents[1] / "results" / domain
+
+
+def load_criterion_file(path: str | os.PathLike, name: str | None = None) -> type:
+    """The Criterion subclass defined in a Python file (the one named `name` if it defines several)."""
+    path = Path(path)
+    require(path.is_file() and path.suffix == ".py", f"{path} is not a Python file (give the .py file that "
+                                                     f"defines your Criterion subclass)")
+    module_name = f"lsrl_lab_user_{path.stem}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    try:
+        spec.loader.exec_module(module)
+    except LsrlError:
+        raise
+    except Exception as e:  # noqa: BLE001  (the user's file: say where it broke, in one line)
+        raise LsrlError(f"{path} raised {type(e).__name__}: {e} when imported (fix the file and rerun)") from None
+    found = [c for _, c in inspect.getmembers(module, inspect.isclass)
+             if issubclass(c, Criterion) and c.__module__ == module_name and getattr(c, "name", None)]
+    if name is not None:
+        found = [c for c in found if c.name == name]
+    if len(found) != 1:
+        names = ", ".join(c.name for c in found) or "none"
+        raise LsrlError(f"{path} defines {len(found)} criterion classes with a name ({names}); "
+                        f"{'pass --name to pick one' if found else 'define one: a dataclass subclass of lsrl_lab.criteria.base.Criterion with name, label and order'}")
+    return found[0]
+
+
+@dataclass
+class LabPlan:
+    """What the lab will train and what it compares with."""
+
+    criterion: str
+    configs: list[Config]
+    """The new criterion's runs, at the shipped runs' settings and seeds."""
+    shipped: list[RunResult]
+    out: Path
+
+
+@dataclass
+class LabReport:
+    plan: LabPlan
+    runs: list[RunResult] = field(default_factory=list)
+    rows: list[dict] = field(default_factory=list)
+    """Table 1's row with the new criterion in it."""
+    table: str = ""
+    figure: Path | None = None
+    text: str = ""
+
+
+def _layers(config: Config) -> dict:
+    return {"env": config.env, "preset": config.preset, "run": dataclasses.asdict(config.run),
+            "agent": dataclasses.asdict(config.agent)}
+
+
+def _difference(a: dict, b: dict, prefix: str = "") -> str | None:
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            found = _difference(x, y, f"{prefix}{key}.")
+            if found:
+                return found
+        elif x != y:
+            return f"{prefix}{key}: {x!r} vs {y!r}"
+    return None
+
+
+def _check_fair(shipped: list[RunResult], folder: Path) -> None:
+    """Refuse, with the reason, when the shipped runs cannot be matched by this library."""
+    versions = sorted({str(r.versions.get("lsrl_lab")) for r in shipped})
+    require(versions == [__version__],
+            f"the runs in {folder} were made with lsrl_lab {', '.join(versions)} and this is {__version__}: the "
+            f"comparison would not be fair (install that version, or rerun the shipped benchmark with this one)")
+    reference = _layers(shipped[0].config)
+    for r in shipped[1:]:
+        diff = _difference(reference, _layers(r.config))
+        require(diff is None, f"the runs in {folder} do not share one setting ({run_name(r.config)} differs in "
+                              f"{diff}); point --results at runs of one budget")
+    for r in shipped:
+        now = make_config(r.config.env, r.config.criterion, preset=r.config.preset, seed=r.config.seed)
+        diff = _difference(_layers(r.config), _layers(now))
+        require(diff is None, f"{run_name(r.config)} in {folder} no longer matches this library's "
+                              f"{r.config.preset!r} preset ({diff}, shipped vs now): the comparison would not be "
+                              f"fair (rerun the shipped benchmark with this library)")
+
+
+def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | None = None,
+        seeds: Sequence[int] | None = None, out: str | os.PathLike | None = None, dry_run: bool = False,
+        progress: bool = True) -> LabReport:
+    """Train `criterion` (a Criterion subclass) at the shipped runs' settings and place it in their Table 1 row.
+
+    `results` is the folder of shipped run folders (default: this repository's results/<domain>);
+    `seeds` a subset of their seeds (default: all of them); the new runs go to `out` (default:
+    runs/lab-<name>-<domain>) and are reused when rerun. `dry_run=True` checks and plans, and trains nothing.
+    """
+    from .batch import compare
+
+    require(inspect.isclass(criterion) and issubclass(criterion, Criterion),
+            f"lab takes a Criterion subclass, got {criterion!r} (see lsrl_lab.criteria.base.Criterion)")
+    name = criterion.name
+    folder = Path(results) if results is not None else shipped_results(domain)
+    require(folder.is_dir(), f"no shipped results at {folder} (pass --results with a folder of run folders)")
+    shipped = [r for r in load_runs(folder) if domain_of(r.config.env) == domain]
+    require(shipped, f"no {domain} run folders under {folder} (pass --results with a folder of {domain} runs)")
+    require(any(r.config.criterion == "none" for r in shipped),
+            f"the runs in {folder} hold no 'none' run, the reference every RSI needs (add them, or pick another folder)")
+    require(all(r.config.criterion != name for r in shipped) and
+            (name not in criteria.available() or criteria.get(name) is criterion),
+            f"criterion name {name!r} is taken (by the library or the shipped runs); give your class another name")
+    _check_fair(shipped, folder)
+    shipped_seeds = sorted({r.config.seed for r in shipped if r.config.criterion == "none"})
+    seeds = list(shipped_seeds if seeds is None else seeds)
+    missing = sorted(set(seeds) - set(shipped_seeds))
+    require(seeds and not missing, f"seed(s) {missing or seeds} are not among the shipped seeds "
+                                   f"{shipped_seeds} (the new runs must match shipped ones)")
+    shipped = [r for r in shipped if r.config.seed in seeds]
+    template = shipped[0].config
+    added = name not in criteria.available()
+    if added:
+        criteria.register(criterion)
+    try:
+        configs = [make_config(template.env, name, preset=template.preset, seed=s) for s in seeds]
+        for c in configs:
+            diff = _difference(_layers(template), _layers(c))
+            require(diff is None, f"criterion {name!r} changes the run's settings ({diff}); a criterion must "
+                                  f"leave the budget and the agent as they are")
+        out = Path(out) if out is not None else Path("runs") / f"lab-{name}-{domain}"
+        report = LabReport(LabPlan(name, configs, shipped, out))
+        if dry_run:
+            return report
+        report.runs = compare(configs, out, jobs=1, resume=True, progress=progress)
+        every = shipped + report.runs
+        report.rows = summarize_domain(every)
+        report.table = format_domain_table(report.rows)
+        report.figure = out / f"lab_{domain}.png"
+        title = f"{criterion.label} among the shipped criteria ({template.preset} preset, seeds {seeds})"
+        if domain == "gymic":
+            plots.plot_comparison(every, report.figure, title=title)
+        else:
+            plots.plot_grid(every, path=report.figure, ncols=4, title=title)
+        report.text = _placement(report.rows, name)
+        return report
+    finally:
+        if added:
+            criteria.unregister(name)
+
+
+def _placement(rows: list[dict], name: str) -> str:
+    """One line per convention: the new criterion's RSI, its rank, and its neighbours in the row."""
+    lines = []
+    for key, what in (("rsi", "C^ = None's cost"), ("rsi_env_steps", "C^ = K minus warm-up")):
+        ranked = sorted(rows, key=lambda r: -r[key])
+        place = next(i for i, r in enumerate(ranked) if r["criterion"] == name)
+        above = ranked[place - 1]["criterion"] if place > 0 else None
+        below = ranked[place + 1]["criterion"] if place + 1 < len(ranked) else None
+        mine = ranked[place][key]
+        where = ", ".join(x for x in (f"below {above} ({ranked[place - 1][key]:.2f})" if above else "first",
+                                      f"above {below} ({ranked[place + 1][key]:.2f})" if below else "last") if x)
+        lines.append(f"{name}: RSI {mine:.2f} ({what}): rank {place + 1} of {len(ranked)}, {where}")
+    return "\n".join(lines)

@@ -1,0 +1,225 @@
+"""The paper's tables and figures from any set of run folders: `lsrl-lab report FOLDER...` / `lsrl_lab.report(...)`.
+
+Per domain (the runs are grouped by domain, whatever folders they came from):
+
+- Table 1's row: the domain-average RSI of each criterion (Eq. 2) under both conventions for C-hat
+  (the None run's cost; K minus the warm-up), and the no-log form of App. C.1 under both;
+- Tables 2/3 style: each task's seed-mean reward R (last 10%) and switching cost C, with their spread;
+- the sigma sweep of App. C.2 (domain-average RSI for sigma_RSI = 0 ... 0.9);
+- the matrix of Welch t-test p-values on switching costs, pooled over tasks and seeds (Sec. 5.2);
+- the figures: Fig. 1 (GYMIC), Fig. 3 and the Fig. 4 grid (Atari), the Fig. 5 grid (MuJoCo).
+
+Tables are written as Markdown and CSV, figures as PNG, into `out` (default: <the one folder>/report);
+`Report.text` is the printed summary. Nothing is computed here that `results` and `metrics` do not
+define: this module only lays the numbers out. The budget of the runs is stated with every table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import criteria, metrics, plots
+from .envs import domain_of
+from .errors import LsrlError
+from .results import domain_table, format_domain_table, group_by_env, summarize_domain
+from .runs import RunResult, load_runs
+
+__all__ = ["report", "Report", "DomainReport", "budget_of"]
+
+FIGURES = {"gymic": ("fig1_gymic.png",), "atari": ("fig3_atari.png", "fig4_atari.png"), "mujoco": ("fig5_mujoco.png",)}
+
+
+@dataclass
+class DomainReport:
+    """One domain's numbers, as tables (name -> rows) and the files written."""
+
+    domain: str
+    budget: str
+    rows: list[dict]
+    """Table 1's row: one dict per criterion."""
+    tables: dict[str, list[list]] = field(default_factory=dict)
+    """name -> [header, *rows] of every table written."""
+    files: list[Path] = field(default_factory=list)
+
+
+@dataclass
+class Report:
+    out: Path
+    domains: dict[str, DomainReport]
+    text: str
+
+
+def budget_of(runs: list[RunResult]) -> str:
+    """The budget the runs share, in words: preset, steps, warm-up, evaluation schedule, seeds, tasks."""
+    presets = sorted({r.config.preset for r in runs})
+    steps = sorted({r.config.total_steps for r in runs})
+    warm = sorted({r.config.agent.learning_starts for r in runs})
+    every = sorted({r.config.eval_every for r in runs})
+    episodes = sorted({r.config.eval_episodes for r in runs})
+    seeds = sorted({r.config.seed for r in runs})
+    envs = list(dict.fromkeys(r.config.env for r in runs))
+    unit = "agent steps" if all(e.startswith("atari:") for e in envs) else "env steps"
+
+    def one(values, fmt="{:,}"):
+        return " / ".join(fmt.format(v) for v in values)
+    return (f"preset {one(presets, '{}')}: {one(steps)} {unit} per run ({one(warm)} warm-up), evaluation every "
+            f"{one(every)} over {one(episodes)} episodes; seeds {', '.join(map(str, seeds))}; "
+            f"{len(envs)} task(s): {', '.join(e.partition(':')[2] or e for e in envs)}; {len(runs)} runs")
+
+
+def _ordered(names) -> list[str]:
+    order = {n: i for i, n in enumerate(criteria.available())}
+    return sorted(names, key=lambda n: order.get(n, len(order)))
+
+
+def _markdown(table: list[list]) -> str:
+    header, *rows = table
+    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(map(str, row)) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _csv(table: list[list]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(table)
+    return buf.getvalue()
+
+
+def _label(name: str, params: dict | None = None) -> str:
+    try:
+        return criteria.get(name).display_label(params or {})
+    except LsrlError:  # a criterion that is not registered in this process
+        return name
+
+
+def _table1(runs: list[RunResult], score: str) -> tuple[list[dict], list[list]]:
+    log_rows = summarize_domain(runs, score=score)
+    plain = {r["criterion"]: r for r in summarize_domain(runs, score=score, log=False)}
+    header = ["criterion", "RSI (C^=None)", "RSI (C^=K)", "no-log RSI (C^=None)", "no-log RSI (C^=K)",
+              "cost / None"]
+    hns = all("hns_mean" in r for r in log_rows)
+    header += ["mean HNS", "median HNS"] if hns else []
+    table = [header]
+    for r in log_rows:
+        p = plain[r["criterion"]]
+        r.update(rsi_nolog=p["rsi"], rsi_nolog_env_steps=p["rsi_env_steps"])
+        row = [r["criterion"], f"{r['rsi']:.2f}", f"{r['rsi_env_steps']:.2f}", f"{p['rsi']:.4g}",
+               f"{p['rsi_env_steps']:.4g}", f"{r['cost_vs_reference']:.4g}"]
+        table.append(row + ([f"{r['hns_mean']:.3f}", f"{r['hns_median']:.3f}"] if hns else []))
+    return log_rows, table
+
+
+def _per_task(runs: list[RunResult]) -> list[list]:
+    """Tables 2/3 style: per task and criterion, R and C as seed mean ± std (population std over seeds)."""
+    by_env = group_by_env(runs)
+    names = _ordered({r.config.criterion for r in runs})
+    table = [["task", "criterion", "seeds", "reward R (last 10%)", "switching cost C"]]
+    for env, env_runs in by_env.items():
+        for name in names:
+            rs = [r for r in env_runs if r.config.criterion == name]
+            if not rs:
+                continue
+            rewards = np.array([r.final_reward for r in rs])
+            costs = np.array([r.switching_cost for r in rs], dtype=float)
+            table.append([env.partition(":")[2] or env, name, len(rs), f"{rewards.mean():.2f} ± {rewards.std():.2f}",
+                          f"{costs.mean():.1f} ± {costs.std():.1f}"])
+    return table
+
+
+def _sigma_sweep(runs: list[RunResult], score: str, sigmas: Sequence[float]) -> list[list]:
+    table, _ = domain_table(runs, score=score)
+    sweep = metrics.sigma_sweep(table, sigmas=sigmas)
+    out = [["criterion", *[f"sigma={s:g}" for s in sigmas]]]
+    out += [[name, *[f"{sweep[name][float(s)]:.2f}" for s in sigmas]] for name in _ordered(sweep)]
+    return out
+
+
+def _ttests(runs: list[RunResult]) -> list[list] | None:
+    pooled: dict[str, list[float]] = {}
+    for name in _ordered({r.config.criterion for r in runs}):
+        pooled[name] = [float(r.switching_cost) for r in runs if r.config.criterion == name]
+    if any(len(v) < 2 for v in pooled.values()):
+        return None  # a t-test needs >= 2 runs per criterion
+    names, p = metrics.welch_pvalues(pooled)
+    return [["p-value", *names]] + [[a, *[f"{p[i, j]:.3g}" for j in range(len(names))]] for i, a in enumerate(names)]
+
+
+def _figures(domain: str, runs: list[RunResult], out: Path, budget: str) -> list[Path]:
+    short = budget.split(";")[0]
+    files = [out / name for name in FIGURES[domain]]
+    if domain == "gymic":
+        plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")
+    elif domain == "mujoco":
+        plots.plot_grid(runs, path=files[0], ncols=3, title=f"Fig. 5, MuJoCo ({short})")
+    else:
+        plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})")
+        plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")
+    return files
+
+
+def _write(out: Path, name: str, table: list[list], files: list[Path]) -> None:
+    for suffix, text in ((".md", _markdown(table) + "\n"), (".csv", _csv(table))):
+        path = out / f"{name}{suffix}"
+        path.write_text(text)
+        files.append(path)
+
+
+def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, score: str = "raw",
+           sigmas: Sequence[float] = metrics.DEFAULT_SIGMAS, figures: bool = True) -> Report:
+    """Tables and figures for every domain in `folders` (see the module docstring); returns the Report.
+
+    `score` is the scale of Atari's reward test ("raw" game scores or "hns"); `out` defaults to
+    <folder>/report for one folder, ./report for several.
+    """
+    if not folders:
+        raise LsrlError("report needs at least one folder of run folders (e.g. lsrl-lab report results/gymic)")
+    runs = [r for folder in folders for r in load_runs(folder)]
+    if not runs:
+        raise LsrlError(f"no run folders under {', '.join(map(str, folders))} (a run folder holds summary.json)")
+    by_domain: dict[str, list[RunResult]] = {}
+    for r in runs:
+        by_domain.setdefault(domain_of(r.config.env), []).append(r)
+    for domain, rs in by_domain.items():  # refuse before writing anything
+        for env, env_runs in group_by_env(rs).items():
+            if not any(r.config.criterion == "none" for r in env_runs):
+                raise LsrlError(f"{env}: no 'none' runs, which every RSI needs as its reference "
+                                f"(add the None runs of {env} to the folders)")
+    out = Path(out) if out is not None else (Path(folders[0]) / "report" if len(folders) == 1 else Path("report"))
+    out.mkdir(parents=True, exist_ok=True)
+    domains, text = {}, []
+    for domain in ("gymic", "atari", "mujoco"):
+        rs = by_domain.get(domain)
+        if not rs:
+            continue
+        budget = budget_of(rs)
+        rows, table1 = _table1(rs, score if domain == "atari" else "raw")
+        d = DomainReport(domain, budget, rows)
+        d.tables = {"table1": table1, "per_task": _per_task(rs),
+                    "sigma_sweep": _sigma_sweep(rs, score if domain == "atari" else "raw", sigmas)}
+        ttest = _ttests(rs)
+        if ttest is not None:
+            d.tables["ttest"] = ttest
+        for name, table in d.tables.items():
+            _write(out, f"{domain}_{name}", table, d.files)
+        if figures:
+            d.files += _figures(domain, rs, out, budget)
+        domains[domain] = d
+        text += [f"== {domain}: {budget}", format_domain_table(rows), ""]
+        text += ["no-log RSI (App. C.1): " + ", ".join(f"{r['criterion']} {r['rsi_nolog']:.4g} / "
+                                                        f"{r['rsi_nolog_env_steps']:.4g}" for r in rows)]
+        if ttest is None:
+            text += ["t-tests: left out (a criterion has fewer than 2 runs)"]
+        else:
+            names = ttest[0][1:]
+            same = [f"{a}-{b}" for i, a in enumerate(names) for j, b in enumerate(names)
+                    if i < j and float(ttest[i + 1][j + 1]) > 0.05]
+            text += ["pairs with no significant cost difference (Welch p > 0.05): " + (", ".join(same) or "none")]
+        text += [f"files: {', '.join(p.name for p in d.files)} in {out}", ""]
+    return Report(out, domains, "\n".join(text).rstrip())
