@@ -277,3 +277,36 @@ def notebook_is_current(py_path: str | os.PathLike) -> bool:
     """Whether the .ipynb twin of a py:percent file has the same cells and no outputs."""
     py_path = Path(py_path)
     return _same_notebook(notebook_text(py_path.read_text(encoding="utf-8")), py_path.with_suffix(".ipynb"))
+
+
+# --- the lessons' budget and shipped results -------------------------------------------------------
+BUDGETS = ("smoke", "quick", "paper")
+
+
+def budget(default: str = "quick") -> str:
+    """The budget a lesson runs at: LSRL_BUDGET=smoke|quick|paper, LSRL_SMOKE=1 meaning smoke; else `default`.
+
+    smoke: seconds (CI, nbmake); quick: minutes on a laptop; paper: the paper's protocol, hours, an
+    explicit opt-in (the lesson prints its estimate first). Whatever the budget, the lessons draw the
+    paper's figures from the shipped runs (`shipped_runs`).
+    """
+    chosen = os.environ.get("LSRL_BUDGET", "").strip().lower()
+    if not chosen:
+        return "smoke" if os.environ.get("LSRL_SMOKE") == "1" else default
+    if chosen not in BUDGETS:
+        raise LsrlError(f"LSRL_BUDGET={chosen!r} is not a budget (use smoke, quick or paper)")
+    return chosen
+
+
+def shipped_runs(domain: str) -> tuple[list, str]:
+    """The runs this repository ships under results/<domain>, and their budget in a few words (for captions)."""
+    from .criterion_lab import shipped_results
+    from .reporting import budget_of
+    from .runs import load_runs
+
+    folder = shipped_results(domain)
+    if not folder.is_dir():
+        raise LsrlError(f"no shipped results at {folder} (the repository's results/ folder holds them; "
+                        f"regenerate with `lsrl-lab benchmark --domain {domain}` as results/README.md says)")
+    runs = load_runs(folder)
+    return runs, budget_of(runs, short=True)

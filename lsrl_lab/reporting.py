@@ -56,8 +56,9 @@ class Report:
     text: str
 
 
-def budget_of(runs: list[RunResult]) -> str:
-    """The budget the runs share, in words: preset, steps, warm-up, evaluation schedule, seeds, tasks."""
+def budget_of(runs: list[RunResult], short: bool = False) -> str:
+    """The budget the runs share, in words: preset, steps, warm-up, evaluation schedule, seeds, tasks
+    (`short`: preset, steps and seeds, for a figure's title)."""
     presets = sorted({r.config.preset for r in runs})
     steps = sorted({r.config.total_steps for r in runs})
     warm = sorted({r.config.agent.learning_starts for r in runs})
@@ -69,6 +70,8 @@ def budget_of(runs: list[RunResult]) -> str:
 
     def one(values, fmt="{:,}"):
         return " / ".join(fmt.format(v) for v in values)
+    if short:
+        return f"preset {one(presets, '{}')}, {one(steps)} {unit}, seeds {', '.join(map(str, seeds))}"
     return (f"preset {one(presets, '{}')}: {one(steps)} {unit} per run ({one(warm)} warm-up), evaluation every "
             f"{one(every)} over {one(episodes)} episodes; seeds {', '.join(map(str, seeds))}; "
             f"{len(envs)} task(s): {', '.join(e.partition(':')[2] or e for e in envs)}; {len(runs)} runs")
@@ -151,8 +154,8 @@ def _ttests(runs: list[RunResult]) -> list[list] | None:
     return [["p-value", *names]] + [[a, *[f"{p[i, j]:.3g}" for j in range(len(names))]] for i, a in enumerate(names)]
 
 
-def _figures(domain: str, runs: list[RunResult], out: Path, budget: str) -> list[Path]:
-    short = budget.split(";")[0]
+def _figures(domain: str, runs: list[RunResult], out: Path) -> list[Path]:
+    short = budget_of(runs, short=True)
     files = [out / name for name in FIGURES[domain]]
     if domain == "gymic":
         plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")
@@ -209,7 +212,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         for name, table in d.tables.items():
             _write(out, f"{domain}_{name}", table, d.files)
         if figures:
-            d.files += _figures(domain, rs, out, budget)
+            d.files += _figures(domain, rs, out)
         domains[domain] = d
         text += [f"== {domain}: {budget}", format_domain_table(rows), ""]
         text += ["no-log RSI (App. C.1): " + ", ".join(f"{r['criterion']} {r['rsi_nolog']:.4g} / "

@@ -38,9 +38,11 @@
 # | configs, presets and `train` | [`lsrl_lab/config.py`](../lsrl_lab/config.py), [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
 
 # %% tags=["parameters"]
-import os
+from lsrl_lab import course
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET == "smoke"   # quick and paper are the same lesson here (about 1.5-2.5 min)
 
 if LSRL_SMOKE:
     BATCH = 64                # states in the batch B of the policy/feature demos (paper: 512)
@@ -54,7 +56,7 @@ else:
     VISIT_STEPS = 3000
     INFO_STEPS = 6000
     RUN_PRESET = "quick"
-print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: batch {BATCH}, feature run at preset {RUN_PRESET!r};",
+print(f"budget {BUDGET!r}:", f"run: batch {BATCH}, feature run at preset {RUN_PRESET!r};",
       "measured on a 2-core CPU:", "about 15 s" if LSRL_SMOKE else "about 1.5-2.5 min")
 
 # %%

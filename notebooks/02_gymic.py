@@ -21,12 +21,14 @@
 #
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI).
 #
-# **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 25–60 s (preset `smoke`, one seed;
-# measured 24–35 s on a busy 2-core machine). The full version runs the paper's protocol — preset `paper`, all six
-# criteria, 3 seeds, two runs at a time — plus one extra feature run: **about 25 minutes**
-# (measured: 25.4 min for the whole notebook under nbmake on an otherwise idle 2-core CPU, 100K env
-# steps per run). The cell before training prints an estimate for the preset you have, extrapolated
-# from a smoke run timed in this notebook. As a cross-check, measured on a busy 2-core machine with
+# **Run time** (2-core CPU), set by one variable, `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`): about
+# 25–60 s (preset `smoke`, one seed; measured 24–35 s on a busy 2-core machine). `quick`, the
+# default: preset `quick` (40K env steps per run), one seed, all six criteria, two runs at a time —
+# a few minutes. `paper`, an explicit opt-in: the paper's protocol (preset `paper`, 3 seeds) plus one
+# extra feature run, **about 25 minutes** (measured: 25.4 min for the whole notebook under nbmake on
+# an otherwise idle 2-core CPU). The cell before training prints an estimate for your budget,
+# extrapolated from a smoke run timed in this notebook. Whatever the budget, Fig. 1 and the RSI table
+# are first drawn from the shipped paper-budget runs in `results/gymic/` (18 runs, 3 seeds). As a cross-check, measured on a busy 2-core machine with
 # the paper preset: ≈ 590 env steps/s once learning has started (feature 600, none 575; a 20K-step
 # run with the warm-up cut to 2K), ≈ 2 700 env steps/s during the warm-up (no updates), evaluations
 # included — i.e. ≈ 2.8 min per 100K env steps of learning per run. Completed full runs are kept in
@@ -46,27 +48,37 @@
 # | RSI (Eq. 2) | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
 
 # %% tags=["parameters"]
-import os
+from lsrl_lab import course
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+# Whatever it is, the paper's figures below come from the shipped runs in results/gymic.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET == "smoke"
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")   # the paper's six
-if LSRL_SMOKE:
-    PRESET = "smoke"          # 2K env steps per run: seconds
+if BUDGET == "smoke":
+    PRESET = "smoke"          # 2K env steps per run: seconds; the curves are noise
     SEEDS = (0,)
     JOBS = 1                  # runs at a time (separate processes); 1 avoids process start-up
     TOUR_EPISODES = 300       # episodes per policy in the simulator tour
     CONST_EPISODES = 40       # episodes per constant action in the 5 x 5 heatmap
-else:
-    PRESET = "paper"          # the paper's protocol (values printed in section 2)
-    SEEDS = (0, 1, 2)         # "All of the experiments are repeated over 3 seeds"
+elif BUDGET == "quick":
+    PRESET = "quick"          # 40K env steps per run, one seed: a few minutes for all six
+    SEEDS = (0,)
     JOBS = 2                  # one run per core on a 2-core machine
+    TOUR_EPISODES = 2000
+    CONST_EPISODES = 200
+else:
+    PRESET = "paper"          # the paper's protocol (values printed in section 2): an explicit opt-in
+    SEEDS = (0, 1, 2)         # "All of the experiments are repeated over 3 seeds"
+    JOBS = 2
     TOUR_EPISODES = 5000
     CONST_EPISODES = 400
 RARE_SIGMA_F = 0.5            # sigma_f of the rarely-switching recording in section 5
-print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: preset {PRESET!r}, seeds {SEEDS}, jobs {JOBS};",
-      "about 25-60 s on a 2-core CPU" if LSRL_SMOKE else
-      "about an hour on a 2-core CPU (an estimate for this preset is printed before training starts)")
+print(f"budget {BUDGET!r}: preset {PRESET!r}, seeds {SEEDS}, jobs {JOBS};",
+      {"smoke": "about 25-60 s on a 2-core CPU", "quick": "a few minutes"}.get(BUDGET, "about 25 min on a "
+                                                                              "2-core CPU"),
+      "(an estimate for your budget is printed before training starts)")
 
 # %%
 import tempfile
@@ -269,7 +281,7 @@ for c in configs[:: len(SEEDS)]:
 if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-02-"))
 else:
-    RUN_DIR = Path("..") / "runs" / "lessons-gymic-paper"
+    RUN_DIR = Path("..") / "runs" / f"lessons-gymic-{PRESET}"
 found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
 reuse = [next((r for r in found if r.config == c), None) for c in configs]
 probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
@@ -306,10 +318,25 @@ for r in results:
 # ## 3. Fig. 1: reward and switching cost
 #
 # `plots.plot_comparison` draws the paper's Fig. 1: the deployed policy's evaluation return (top;
-# mean ± std over seeds) and the switching cost on a log scale (bottom).
+# mean ± std over seeds) and the switching cost on a log scale (bottom). First from the runs this
+# repository ships (`results/gymic/`: the paper preset, six criteria × 3 seeds; `results/README.md`
+# says on which machine and when), whatever your budget; `lsrl-lab report results/gymic` regenerates
+# the same figure and tables from a clean clone.
 
 # %%
-fig = plots.plot_comparison(results, title=f"GYMIC, Rainbow, preset {PRESET!r}, seeds {list(SEEDS)}")
+shipped, shipped_budget = course.shipped_runs("gymic")
+fig = plots.plot_comparison(shipped, title=f"Fig. 1 from the shipped runs ({shipped_budget})")
+plt.show()
+
+# %% [markdown]
+# And the same figure from the runs this notebook just trained, at your budget. Under `smoke` they
+# are 2K env steps with a 400-step warm-up: the reward curves are noise and the costs are those of
+# the smoke preset's small batches and FIX_100, so read nothing about the paper from them.
+
+# %%
+caption = {"smoke": "smoke budget: noise, not a finding", "quick": "quick budget: 40K env steps, one seed"}
+fig = plots.plot_comparison(results, title=f"your run: GYMIC, preset {PRESET!r}, seeds {list(SEEDS)}\n"
+                                           f"({caption.get(BUDGET, 'the paper budget')})")
 plt.show()
 
 # %% [markdown]
@@ -330,8 +357,12 @@ plt.show()
 
 # %%
 rows = lsrl_lab.results.summarize(results)
+print(f"your run ({BUDGET} budget, preset {PRESET!r}, seeds {list(SEEDS)}):")
 print(lsrl_lab.results.format_table(rows))
 row = {r["criterion"]: r for r in rows}
+shipped_rows = {r["criterion"]: r for r in lsrl_lab.results.summarize(shipped)}
+print(f"\nthe shipped runs ({shipped_budget}):")
+print(lsrl_lab.results.format_table(list(shipped_rows.values())))
 PAPER = {"feature": 9.63, "policy": 4.16, "info": 8.88, "visitation": 0.0, "fix": 6.91}
 print("\npaper's Table 1, GYMIC:", ", ".join(f"{c} {v}" for c, v in PAPER.items()))
 
@@ -402,8 +433,9 @@ plt.show()
 #    already gets about +13.
 #
 # The sentences below are computed from this run's numbers, so they hold whatever the budget. (With
-# `LSRL_SMOKE=1` the runs are 2K env steps and one seed: the cost ordering already shows, the rewards
-# say nothing.)
+# the `smoke` budget the runs are 2K env steps and one seed, with FIX_100 and small batches: neither
+# the cost ordering nor the rewards say anything about the paper. `results/README.md` checks the same
+# findings on the shipped paper-budget runs.)
 
 # %%
 none_r, none_c = row["none"]["reward"], row["none"]["cost"]
@@ -433,6 +465,16 @@ print(f"   One evaluation ({first.eval_episodes} episodes) has a standard error 
 fix_n = next(c for c in configs if c.criterion == "fix").criterion_params.get("n", 1000)
 print(f"5. FIX_{fix_n}: {row['fix']['cost']:.0f} switches = (K - warm-up) / n = "
       f"{(K - warmup) / fix_n:.0f}; None: {none_c:.0f} = (K - warm-up) / {first.agent.replay_period} updates.")
+s_row = shipped_rows
+print(f"\nThe same findings on the shipped runs ({shipped_budget}):")
+print(f"1. Visitation's cost is {s_row['visitation']['cost'] / s_row['none']['cost']:.0%} of None's; "
+      f"RSI {s_row['visitation']['rsi']:.2f}.")
+print(f"2. Info's RSI {s_row['info']['rsi']:.2f} vs Visitation's {s_row['visitation']['rsi']:.2f}.")
+print("3. RSI order:", " > ".join(sorted(others, key=lambda c: -s_row[c]["rsi"])),
+      f"| feature's reward {s_row['feature']['reward'] - s_row['none']['reward']:+.2f} from None's.")
+print(f"4. Final rewards span {min(r['reward'] for r in s_row.values()):+.2f} .. "
+      f"{max(r['reward'] for r in s_row.values()):+.2f}; seed-to-seed std of R "
+      f"{min(r['reward_std'] for r in s_row.values()):.2f} .. {max(r['reward_std'] for r in s_row.values()):.2f}.")
 
 # %% [markdown]
 # How to read these lines against the paper. Finding 1 comes from the hashed state–action pairs:
@@ -465,5 +507,5 @@ print(f"5. FIX_{fix_n}: {row['fix']['cost']:.0f} switches = (K - warm-up) / n = 
 # 5. **FIX and Feature** (`exercises/ex01_fix_and_feature`) and the **silent bug**
 #    (`exercises/ex05_silent_bug`): once they pass, train FIX_250 here and place it on Fig. 1.
 # 6. **Noise.** With the tour's `rollout`, estimate how many evaluation episodes it takes to tell the
-#    bedside rule from random with a standard error of 0.25. What does that say about the paper's
-#    100-episode evaluations?
+#    bedside rule from random with a standard error of 0.25. What does that say about the paper
+#    preset's 100-episode evaluations (the library's choice: the paper gives no count for GYMIC)?

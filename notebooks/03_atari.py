@@ -25,9 +25,9 @@
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI) and lesson 02 (Rainbow under the
 # criteria, `compare`, run folders). Some familiarity with DQN on Atari helps.
 #
-# **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 60–90 s (preset `smoke`: 800 agent steps
-# per run, one seed; measured 56–74 s under nbmake on a shared 2-core machine). Without it the
-# notebook runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
+# **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
+# default): about 60–90 s (preset `smoke`: 800 agent steps per run, one seed; measured 56–74 s under
+# nbmake on a shared 2-core machine). `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
 # (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 28–31 hours** on a 2-core CPU
 # (None and its Fig. 2 probes first, ≈ 14.3 h; then FIX and Feature side by side, ≈ 13.8 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
@@ -57,7 +57,13 @@
 # %% tags=["parameters"]
 import os
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+from lsrl_lab import course
+
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+# quick trains the same smoke-sized live runs as smoke (a run long enough to learn takes tens of minutes
+# here); paper, an explicit opt-in, runs the paper's protocol.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET in ("smoke", "quick")
 
 GAME = "atari:Pong"                     # the game of Fig. 2
 CRITERIA = ("none", "fix", "feature")   # three of the six; section 5 runs all six
@@ -77,9 +83,9 @@ else:
     FIG2_BATCH = 512
     FIG2_RECENT = 10_000
     TIMING_UPDATES = 40
-print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
+print(f"budget {BUDGET!r}:", f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
       f" jobs {JOBS};", "about 60-90 s on a 2-core CPU" if LSRL_SMOKE else
-      "about 27-36 h on a 2-core CPU: 3M agent steps per run, ~13 h of one core each "
+      "about 28-31 h on a 2-core CPU: 3M agent steps per run, ~14 h of one core each "
       "(section 3.1 prints an estimate for this machine before training)")
 
 # %%
@@ -621,7 +627,7 @@ print(f"this notebook trains {len(to_train) + probe_needed} runs: about "
 # only reads the networks, so the run is the None run — same switches, same evaluations (checked
 # once by comparing with a plain `train`; exercise 3 asks you to check it too) — and it is saved as
 # that run. The other runs go through `lsrl_lab.compare(..., resume=True)`, which loads a run
-# instead of training it when its folder already holds the same config. With `LSRL_SMOKE` unset the
+# instead of training it when its folder already holds the same config. With the `paper` budget the
 # folder is `runs/lessons-atari-paper/`, so a rerun reuses every finished run (and the Fig. 2 record
 # saved beside them).
 

@@ -22,9 +22,10 @@
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI); lesson 02 is the model of the
 # experiment sections. SAC itself at the level of Sec. 3 of the paper (the two losses).
 #
-# **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 1–1.5 min (preset `smoke`, one task, one
+# **Run time** (2-core CPU), set by `LSRL_BUDGET`: `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
+# default) take about 1–1.5 min (preset `smoke`, one task, one
 # seed: six runs of ≈ 9 s and a shorter seventh; measured under nbmake: 68–74 s with at most one
-# other busy process on the machine, 96–107 s while two other jobs ran). Without it the notebook runs
+# other busy process on the machine, 96–107 s while two other jobs ran). `paper`, an explicit opt-in, runs
 # the paper's protocol — six tasks × six criteria × three seeds = 108 runs of 1.5M env steps — and
 # that takes **days**: one run costs 2.3–3.6 hours of one core on this machine (measured: 2.5 h on a
 # quiet machine, more under load; section 5), so 108 runs two at a time take 5–8 days. Section 3.1 prints the figure for
@@ -52,7 +53,13 @@
 # %% tags=["parameters"]
 import os
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+from lsrl_lab import course
+
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+# quick trains the same smoke-sized live runs as smoke (a run long enough to learn takes tens of minutes
+# here); paper, an explicit opt-in, runs the paper's protocol.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET in ("smoke", "quick")
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")   # the paper's six
 DEMO_TASK = "Hopper"          # the task of sections 2-3 (short falls, cheap resets)
@@ -73,7 +80,7 @@ else:
 LOW_SIGMA_P = 0.05            # the lowered KL threshold (nats) of section 3.4, to show the mechanics
 LOW_SIGMA_P_STEPS = 1_250     # K of that extra smoke-preset run, in env steps
 RENDER = bool(os.environ.get("MUJOCO_GL"))   # draw the tasks only if a GL backend was chosen (section 1)
-print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: preset {PRESET!r}, tasks {TASKS}, seeds {SEEDS}, jobs {JOBS};",
+print(f"budget {BUDGET!r}:", f"run: preset {PRESET!r}, tasks {TASKS}, seeds {SEEDS}, jobs {JOBS};",
       "about 1-1.5 min on a 2-core CPU" if LSRL_SMOKE else
       "days on a 2-core CPU (section 3.1 prints an estimate before training starts)")
 

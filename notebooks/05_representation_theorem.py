@@ -33,9 +33,11 @@
 # function class itself is not library code: it exists only in this lesson.
 
 # %% tags=["parameters"]
-import os
+from lsrl_lab import course
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET == "smoke"   # quick and paper are the same lesson here (seconds)
 
 if LSRL_SMOKE:
     K_VALUES = (4, 8)                    # representation dimensions k
@@ -47,7 +49,7 @@ else:
     ALPHAS = (0.1, 0.125, 0.2, 0.25, 0.3, 1 / 3, 0.375, 0.4, 0.5)
     EXHAUSTIVE_MAX_K = 16
     PLOT_K = 20
-print(("SMOKE" if LSRL_SMOKE else "FULL"), "run: k in", K_VALUES, "| alpha in",
+print(f"budget {BUDGET!r}:", "run: k in", K_VALUES, "| alpha in",
       [round(a, 3) for a in ALPHAS], "| measured on a 2-core CPU:",
       "about 5 s" if LSRL_SMOKE else "about 10 s")
 

@@ -19,14 +19,13 @@
 #
 # **Prerequisites.** Lesson 01 (RSI, Eq. 2); lesson 02 (the GYMIC runs) helps but is not required.
 #
-# **Run time** (2-core CPU). With `LSRL_SMOKE=1`: about 45–90 s (preset `smoke`, 2 seeds — a t-test
-# needs two runs per criterion; measured 45–52 s on a busy 2-core machine). The full version runs the
-# paper's protocol (preset `paper`, six criteria, 3 seeds, two at a time): **about 25 minutes** if it
-# has to train (lesson 02's full run, the same 18 runs, measured 25.4 min on a 2-core CPU; the cell
-# before training prints an estimate for your preset, extrapolated by env steps from a smoke run timed here — lesson 02 explains why that extrapolation is good to ~10%;
-# measured cross-check on a busy 2-core machine: ≈ 590 env steps/s per run once learning has
-# started, ≈ 2.8 min per 100K env steps), and about 10 s (measured 7 s) if lesson 02's full run
-# already left its folders in `runs/lessons-gymic-paper/` — then they are loaded, not retrained.
+# **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
+# default) read the runs this repository ships in `results/gymic/` — the paper's protocol, six
+# criteria × 3 seeds, trained once with this library — and take seconds; the criterion lab at the end
+# trains your criterion for one seed under `quick` (about 3–5 min) and only plans it under `smoke`.
+# `paper` is an explicit opt-in: it retrains those 18 runs into `runs/lessons-gymic-paper/` (about
+# 25 minutes on a 2-core CPU; the cell before training prints an estimate for this machine) and runs
+# the lab for all three seeds.
 #
 # **Library modules used** (read them beside this notebook):
 #
@@ -38,23 +37,20 @@
 # | criterion labels (None, FIX_n, …) | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
 
 # %% tags=["parameters"]
-import os
+from lsrl_lab import course
 
-LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
+# The budget: LSRL_BUDGET=smoke|quick|paper (LSRL_SMOKE=1 means smoke); quick unless you say otherwise.
+BUDGET = course.budget()
+LSRL_SMOKE = BUDGET == "smoke"
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
-if LSRL_SMOKE:
-    PRESET = "smoke"          # 2K env steps per run: seconds
-    SEEDS = (0, 1)            # two runs per criterion: the least a t-test accepts
-    JOBS = 2
-else:
-    PRESET = "paper"          # the paper's protocol
-    SEEDS = (0, 1, 2)
-    JOBS = 2
-print(("SMOKE" if LSRL_SMOKE else "FULL"), f"run: preset {PRESET!r}, seeds {SEEDS}, jobs {JOBS};",
-      "about 45-90 s on a 2-core CPU" if LSRL_SMOKE else
-      "about an hour on a 2-core CPU if it must train (estimate printed before training), seconds if "
-      "lesson 02's runs are there")
+PRESET = "paper"              # the shipped runs' protocol, in every budget
+SEEDS = (0, 1, 2)
+JOBS = 2                      # runs at a time, when `paper` retrains them
+LAB_SEEDS = {"smoke": (), "quick": (0,), "paper": SEEDS}[BUDGET]   # seeds the criterion lab trains
+print(f"budget {BUDGET!r}:", "retrains the 18 paper runs (about 25 min on a 2-core CPU)" if BUDGET == "paper"
+      else "reads the shipped paper-preset runs in results/gymic (seconds)",
+      f"| the criterion lab trains seeds {list(LAB_SEEDS) or 'none (it only plans)'}")
 
 # %%
 import json
@@ -75,16 +71,22 @@ from lsrl_lab import metrics, plots
 #
 # `lsrl_lab.compare` trains each config and writes one folder per run, atomically (built beside the
 # target and renamed into place only when complete, so an interrupted run leaves nothing
-# half-written). The smoke run trains into a temporary folder. The full run uses
-# `runs/lessons-gymic-paper/`, lesson 02's folder: if it already holds runs with exactly these
-# configs they are loaded instead of retrained.
+# half-written). The runs this lesson reads are the shipped ones, `results/gymic/` (trained once with
+# `lsrl-lab benchmark --domain gymic --preset paper`; `results/README.md` gives the machine and the
+# dates). With the `paper` budget the lesson retrains them into `runs/lessons-gymic-paper/`, lesson
+# 02's folder, and loads runs that are already there instead of retraining them.
 
 # %%
 configs = [lsrl_lab.make_config(env="gymic", criterion=c, preset=PRESET, seed=s)
            for c in CRITERIA for s in SEEDS]
-RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-06-")) if LSRL_SMOKE else Path("..") / "runs" / "lessons-gymic-paper"
+RUN_DIR = Path("..") / "runs" / "lessons-gymic-paper" if BUDGET == "paper" else \
+    lsrl_lab.criterion_lab.shipped_results("gymic")
 found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
-if all(any(r.config == c for r in found) for c in configs):
+if BUDGET != "paper":
+    assert all(any(r.config == c for r in found) for c in configs), \
+        f"{RUN_DIR} lacks some of the 18 paper runs (results/README.md says how to complete it)"
+    print(f"reading the {len(configs)} shipped runs in {RUN_DIR}: {course.shipped_runs('gymic')[1]}")
+elif all(any(r.config == c for r in found) for c in configs):
     print(f"{len(configs)} runs with these configs are already in {RUN_DIR}: loading, not training")
 else:
     probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
@@ -327,9 +329,11 @@ print("pairs NOT significantly different (p >= 0.05):", same or "none",
 #
 # ## Exercises
 #
-# 1. **RSI by hand** (`exercises/ex02_rsi`): implement Eq. 2 and its no-log variant; then recompute the
-#    "RSI" and "RSI (C=K)" columns of section 1 from the R and C columns, and check the difference of
-#    section 2 against ln(Ĉ_env/Ĉ_run).
+# 1. **RSI by hand** (`exercises/ex02_rsi`): implement Eq. 2 there; then write its no-log variant
+#    yourself (the indicator times max(Ĉ/C, 1); ex02 has no part for it) and check it against
+#    `metrics.rsi(..., log=False)` on section 4's table. Recompute the "RSI" and "RSI (C=K)" columns
+#    of section 1 from the R and C columns, and check the difference of section 2 against
+#    ln(Ĉ_env/Ĉ_run).
 # 2. **Which reward?** R is the mean over the last 10% of evaluations. Recompute the table with
 #    `metrics.last_fraction_mean(..., fraction=0.3)` on each run's `eval_curve` and `metrics.rsi`. Does
 #    any criterion change between passing and failing the reward test?
@@ -341,3 +345,57 @@ print("pairs NOT significantly different (p >= 0.05):", same or "none",
 #    run's means and standard deviations.
 # 5. **Visitation again** (`exercises/ex03_visitation`): after the exercise, explain in one sentence why
 #    Visitation's no-log RSI on GYMIC is 1 and not 0.
+
+# %% [markdown]
+# ## 6. A seventh criterion: the criterion lab
+#
+# Everything above is the paper's six criteria. The lab places one of *yours* in the same row without
+# retraining the shipped runs: `lsrl_lab.lab(MyCriterion, domain="gymic")` (or `lsrl-lab lab
+# my_criterion.py --domain gymic`) registers the class, reads `results/gymic/`, trains your criterion
+# at exactly the settings those runs record (preset, budget, agent, seeds) and prints its RSI and rank.
+# It refuses, before training, if the shipped runs were made by another library version or with
+# settings this library's preset no longer gives. Here is a toy: deploy at the end of every 500th
+# episode, a FIX that counts episodes instead of env steps (`criteria/base.py` documents `StepInfo`).
+# Replace `decide` with your own rule.
+
+# %%
+from dataclasses import dataclass
+
+from lsrl_lab.criteria.base import Criterion, Decision, Threshold
+
+
+@dataclass
+class EveryKEpisodes(Criterion):
+    """Deploy at the end of every k-th training episode."""
+
+    name = "every_k_episodes"
+    label = "Every-k-episodes"
+    order = 6                 # after the paper's six in tables and legends
+    color = "#8c564b"
+    threshold = Threshold("fixed")
+    k: int = 500
+
+    def bind(self, view, rng):            # called once before the run
+        super().bind(view, rng)
+        self.episodes = 0
+
+    def decide(self, t):                  # called after every env step
+        self.episodes += t.episode_end
+        return Decision(bool(t.episode_end) and self.episodes % self.k == 0)
+
+    def state_dict(self):                 # what a checkpoint keeps of it
+        return {"episodes": self.episodes}
+
+    def load_state_dict(self, state):
+        self.episodes = int(state["episodes"])
+
+
+placed = lsrl_lab.lab(EveryKEpisodes, domain="gymic", seeds=LAB_SEEDS or (0,), dry_run=not LAB_SEEDS,
+                      out=Path(tempfile.mkdtemp(prefix="lsrl-06-lab-")))
+print(f"{len(placed.plan.configs)} run(s) at the shipped settings: preset {placed.plan.configs[0].preset!r}, "
+      f"{placed.plan.configs[0].total_steps:,} env steps, seeds {[c.seed for c in placed.plan.configs]}")
+if LAB_SEEDS:
+    print(placed.table)
+    print(placed.text)
+else:
+    print("smoke budget: planned only (run with LSRL_BUDGET=quick to train it for seed 0 and see its RSI)")

@@ -43,4 +43,29 @@ def test_first_code_cell_is_the_budget_cell(notebook):
     nb = nbformat.read(notebook, as_version=4)
     first = next(c for c in nb.cells if c.cell_type == "code")
     assert "parameters" in first.metadata.get("tags", []), f"{notebook.name}: first code cell must be tagged 'parameters'"
-    assert "LSRL_SMOKE" in first.source, f"{notebook.name}: the budget cell must read LSRL_SMOKE"
+    if notebook.parent.name == "notebooks":  # lessons: one budget, LSRL_BUDGET, quick unless opted into paper
+        assert "BUDGET = course.budget()" in first.source, f"{notebook.name}: the budget cell must call course.budget()"
+    else:
+        assert "LSRL_SMOKE" in first.source, f"{notebook.name}: the budget cell must read LSRL_SMOKE"
+
+
+@pytest.mark.parametrize("env, expected", [
+    ({}, "quick"), ({"LSRL_SMOKE": "1"}, "smoke"), ({"LSRL_SMOKE": "0"}, "quick"),
+    ({"LSRL_BUDGET": "paper"}, "paper"), ({"LSRL_BUDGET": " Smoke "}, "smoke"),
+    ({"LSRL_BUDGET": "quick", "LSRL_SMOKE": "1"}, "quick"),   # the explicit budget wins over the alias
+])
+def test_the_lesson_budget_is_quick_unless_chosen(monkeypatch, env, expected):
+    from lsrl_lab import course
+    monkeypatch.delenv("LSRL_SMOKE", raising=False)
+    monkeypatch.delenv("LSRL_BUDGET", raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert course.budget() == expected
+
+
+def test_a_misspelt_budget_is_refused(monkeypatch):
+    from lsrl_lab import course
+    from lsrl_lab.errors import LsrlError
+    monkeypatch.setenv("LSRL_BUDGET", "full")
+    with pytest.raises(LsrlError, match="LSRL_BUDGET='full' is not a budget"):
+        course.budget()
