@@ -156,3 +156,14 @@ def test_lab_plans_the_shipped_gymic_row_at_its_budget(tmp_path):
     assert [c.seed for c in plan.configs] == [0, 1, 2]
     assert {(c.preset, c.total_steps, c.eval_every) for c in plan.configs} == {("paper", 100_000, 2_000)}
     assert {r.config.criterion for r in plan.shipped} >= {"none", "fix", "policy", "feature"}
+
+
+@pytest.mark.skipif(not (shipped_results("gymic") / "gymic-none-paper-seed0").is_dir(), reason="no shipped GYMIC runs")
+def test_the_shipped_gymic_table_in_the_readme_is_what_report_prints(tmp_path):
+    readme = (shipped_results("gymic").parent / "README.md").read_text()
+    start = readme.index("<!-- gymic table1:")
+    quoted = readme[readme.index("\n", start) + 1:readme.index("<!-- end gymic table1 -->")].strip()
+    fresh = lsrl_lab.report(shipped_results("gymic"), out=tmp_path, figures=False)
+    assert (tmp_path / "gymic_table1.md").read_text().strip() == quoted
+    assert (shipped_results("gymic") / "report" / "gymic_table1.md").read_text().strip() == quoted
+    assert len(fresh.domains["gymic"].rows) == 6 and "18 runs" in fresh.domains["gymic"].budget
