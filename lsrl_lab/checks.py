@@ -67,15 +67,16 @@ def _short(x, limit: int = 8) -> str:
 class _Run:
     """One check's cases: its generator, its counter, and the messages it fails with."""
 
-    def __init__(self, label: str, seed):
+    def __init__(self, label: str, seed, replay_seed=None):
         self.label = label
-        # A fresh 32-bit seed from entropy, so a failure can be replayed with seed=...
-        self.seed = int(np.random.SeedSequence().generate_state(1)[0]) if seed is None else int(seed)
+        self.seed = _fresh_seed() if seed is None else int(seed)
         self.rng = np.random.default_rng(self.seed)
+        self.replay_seed = self.seed if replay_seed is None else int(replay_seed)
+        """The seed= that replays this case through the public check (check_visitation spawns its parts' seeds)."""
         self.cases = 0
 
     def _where(self) -> str:
-        return f"\n  (replay this exact case with seed={self.seed})"
+        return f"\n  (replay this exact case with seed={self.replay_seed})"
 
     def call(self, fn, what: str, *args, **kwargs):
         """Call the student's fn; a stub or a crash becomes an AssertionError that names the input."""
@@ -100,6 +101,11 @@ class _Run:
         print(f"✓ {self.label}: all {self.cases} cases pass")
 
 
+def _fresh_seed() -> int:
+    """A fresh 32-bit seed from entropy, so that a failure can be replayed with seed=..."""
+    return int(np.random.SeedSequence().generate_state(1)[0])
+
+
 def _name(fn) -> str:
     return getattr(fn, "__qualname__", None) or getattr(fn, "__name__", None) or type(fn).__name__
 
@@ -120,6 +126,169 @@ def _as_float(run: _Run, what: str, got) -> float:
         run.fail(what, "a float", repr(got), why=f"return one number, not {type(got).__name__}")
 
 
+# --- known mistakes ------------------------------------------------------------------------------------
+# Every check carries a catalogue of plausible wrong answers, each with the hint that names it. When a
+# student's answer fails, the catalogue is replayed on the same seed: a mistake that fails the same way
+# (pure functions: gives the same output on every case; stateful checks: fails at the same case with the
+# same message) is named in the failure. CI runs every catalogued mistake through its check
+# (tests/test_mistakes.py) and asserts that it fails with its own hint.
+
+MISTAKES: dict[str, dict[str, dict]] = {}
+"""check name -> {hint: {parameter of the check: the wrong function or class}}."""
+
+
+class _Failed(Exception):
+    """An output that is an exception: recorded, so that two answers that crash alike count as alike."""
+
+    def __init__(self, error: BaseException, returned=None):
+        self.text = f"{type(error).__name__}: {error}"
+        self.returned = returned
+        """What the function returned, when it returned the wrong type (None when it raised)."""
+
+    def __eq__(self, other):
+        return isinstance(other, _Failed) and other.text == self.text
+
+    __hash__ = None
+
+
+def _same(a, b, rel_tol: float, abs_tol: float) -> bool:
+    if isinstance(a, _Failed) or isinstance(b, _Failed):
+        return a == b
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b
+    return math.isclose(a, b, rel_tol=rel_tol, abs_tol=abs_tol) or (math.isnan(a) and math.isnan(b))
+
+
+def _output(fn, case: dict, kind):
+    """fn(**case) as a bool or float, or _Failed; never raises."""
+    try:
+        got = fn(**{k: (v.copy() if hasattr(v, "copy") else v) for k, v in case.items()})
+        if kind is bool:
+            if isinstance(got, torch.Tensor) and got.numel() == 1:
+                got = got.item()
+            return bool(got) if isinstance(got, (bool, np.bool_)) else _Failed(TypeError(f"returned {got!r}"), got)
+        try:
+            return float(got)
+        except (TypeError, ValueError) as e:
+            return _Failed(e, got)
+    except Exception as e:  # noqa: BLE001  (a wrong answer may crash: that is its output)
+        return _Failed(e)
+
+
+def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: int = 100, name: str | None = None,
+            label: str | None = None, seed=None, rel_tol: float = 1e-9, abs_tol: float = 1e-12, why=None,
+            replay_seed=None) -> None:
+    """Check a student's pure function against the reference on edge cases and random cases; name known mistakes.
+
+    Args:
+        student, reference: called with keyword arguments; both return a bool, or both a number.
+        cases: `draw(rng) -> dict` of keyword arguments (called `draws` times with a seeded Generator),
+            or a list of such dicts.
+        edge_cases: dicts of keyword arguments tried first (the hand-picked cases).
+        mistakes: {hint: wrong_fn}; when the student's outputs equal a wrong answer's on every case, the
+            failure names that hint ("known mistake: ...").
+        name: the function's name in messages (default: the reference's).
+        why: optional `why(case) -> str`, a hint for the failing case itself.
+        seed: replays a failure exactly (printed with it; `replay_seed` prints another, for a check that
+            spawned this seed from its own).
+
+    Prints one ✓ line, or raises AssertionError naming the first failing input, expected and got.
+    Instructors: this is the helper to write a new exercise's check with (docs/instructors.md).
+    """
+    name = name or _name(reference)
+    run = _Run(label or f"{name} ({_name(student)})", seed, replay_seed)
+    inputs = list(edge_cases) + (list(cases) if not callable(cases) else [cases(run.rng) for _ in range(draws)])
+    expected = [reference(**case) for case in inputs]
+    kind = bool if all(isinstance(e, (bool, np.bool_)) for e in expected) else float
+    expected = [bool(e) if kind is bool else float(e) for e in expected]
+    outputs, first = [], None
+    for case, want in zip(inputs, expected):
+        got = _output(student, case, kind)
+        outputs.append(got)
+        if first is None and not _same(got, want, rel_tol, abs_tol):
+            first = (case, want, got)
+        run.cases += first is None
+    if first is None:
+        run.passed()
+        return
+    case, want, got = first
+    what = f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in case.items()) + ")"
+    note = why(case) if why else ""
+    if isinstance(got, _Failed) and got.returned is None:
+        run.call(student, what, **case)  # a stub or a crash: reported against its input, as always
+    elif isinstance(got, _Failed):
+        want = "a bool (True or False)" if kind is bool else "a number"
+        note = (note + "; " if note else "") + f"return {'a bool' if kind is bool else 'one number'}, " \
+                                               f"not {type(got.returned).__name__}"
+        got = repr(got.returned)
+    for hint, wrong in (mistakes or {}).items():
+        theirs = [_output(wrong, case, kind) for case in inputs]
+        if all(_same(a, b, 1e-7, 1e-9) for a, b in zip(outputs, theirs)):
+            note = (note + "; " if note else "") + f"known mistake: {hint}"
+            break
+    run.fail(what, want, got, why=note)
+
+
+def _message_core(message: str, names: list[str]) -> str:
+    """A failure without the label, the seed line, the hint and the functions' own names."""
+    body = message.split("\n  (replay")[0].split("\n  hint:")[0]
+    body = body.split(": ", 1)[1] if ": " in body else body
+    for n in names:
+        body = body.replace(n, "<fn>")
+    return body
+
+
+def _catalogued(check):
+    """Wrap a stateful check: on a failure, replay its catalogued mistakes on the same seed and name the one
+    that fails at the same case in the same way (where several do, further seeds decide between them)."""
+    import contextlib
+    import functools
+    import inspect
+    import io
+
+    signature = inspect.signature(check)
+
+    def failure(arguments: dict, seed: int) -> str | None:
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                check(**dict(arguments, seed=seed))
+        except AssertionError as e:
+            return str(e)
+        return None
+
+    @functools.wraps(check)
+    def wrapper(*args, **kwargs):
+        bound = signature.bind(*args, **kwargs)
+        bound.apply_defaults()
+        if bound.arguments.get("seed") is None:
+            bound.arguments["seed"] = _fresh_seed()
+        seed = bound.arguments["seed"]
+        try:
+            return check(*bound.args, **bound.kwargs)
+        except AssertionError as first:
+            message = str(first)
+            if "is not implemented yet" in message:
+                raise
+            candidates = [(hint, answer) for hint, answer in MISTAKES.get(check.__name__, {}).items()
+                          if all(bound.arguments.get(p) is not None for p in answer)]
+            for extra in range(8):
+                names = [_name(bound.arguments[p]) for _, answer in candidates for p in answer] + \
+                        [_name(f) for _, answer in candidates for f in answer.values()]
+                mine = message if extra == 0 else failure(bound.arguments, seed + extra)
+                if mine is None:
+                    break
+                candidates = [(hint, answer) for hint, answer in candidates
+                              if _message_core(failure(dict(bound.arguments, **answer), seed + extra) or "", names)
+                              == _message_core(mine, names)]
+                if len(candidates) <= 1:
+                    break
+            if candidates:
+                head, sep, tail = message.partition("\n  (replay")
+                raise AssertionError(f"{head}\n  known mistake: {candidates[0][0]}{sep}{tail}") from None
+            raise
+    return wrapper
+
+
 # --- ex01: FIX_n, sim(B) and the feature criterion (Sec. 4.1, 4.3, Eqs. 3-4) -------------------------
 
 
@@ -128,22 +297,35 @@ def check_fix(should_switch, cases: int = 100, seed=None) -> None:
 
     k is the 1-based env step counter, n the switching interval in env steps (n = 1 is "None").
     """
-    run = _Run("FIX_n (should_switch)", seed)
-    edge = [(1, 1), (2, 1), (1, 1000), (999, 1000), (1000, 1000), (1001, 1000), (2000, 1000),
+    edge = [(1, 1), (2, 4), (2, 1), (1, 1000), (999, 1000), (1000, 1000), (1001, 1000), (2000, 1000),
             (7, 7), (12, 5), (5, 12), (3_000_000, 1000), (3_000_001, 1000)]
-    drawn = []
-    for _ in range(cases):
-        n = int(run.rng.choice([1, 2, 3, 10, 32, 100, 1000, int(run.rng.integers(1, 5000))]))
-        k = n * int(run.rng.integers(1, 2000)) + int(run.rng.choice([0, 0, 1, -1, int(run.rng.integers(0, n))]))
-        drawn.append((max(k, 1), n))
-    for k, n in edge + drawn:
-        what = f"should_switch(k={k}, n={n})"
-        expected = Fix(n=n).decide(StepInfo(k, 0, False, None, 0, 1)).switch
-        got = _as_bool(run, what, run.call(should_switch, what, k, n))
-        if got != expected:
-            run.fail(what, expected, got)
-        run.cases += 1
-    run.passed()
+
+    def draw(rng):
+        n = int(rng.choice([1, 2, 3, 10, 32, 100, 1000, int(rng.integers(1, 5000))]))
+        k = n * int(rng.integers(1, 2000)) + int(rng.choice([0, 0, 1, -1, int(rng.integers(0, n))]))
+        return {"k": max(k, 1), "n": n}
+
+    def reference(k, n):
+        return Fix(n=n).decide(StepInfo(k, 0, False, None, 0, 1)).switch
+
+    compare(should_switch, reference, draw, edge_cases=[{"k": k, "n": n} for k, n in edge], draws=cases,
+            mistakes=FIX_MISTAKES, name="should_switch", label="FIX_n (should_switch)", seed=seed)
+
+
+FIX_MISTAKES = {
+    "k is 1-based (the first env step is k = 1): FIX_n switches at k = n, 2n, 3n, ..., not at k = 1":
+        lambda k, n: (k - 1) % n == 0,
+    "the arguments are (k, n), the step and the interval: test k % n, not n % k":
+        lambda k, n: n % k == 0,
+    "FIX_n switches only at the multiples of n, not at every step once k reaches n":
+        lambda k, n: k >= n,
+    "FIX_n switches every n steps, at every multiple of n, not only at k = n":
+        lambda k, n: k == n,
+    "k % n is the remainder, not the test: return k % n == 0, a bool":
+        lambda k, n: k % n,
+    "the switch comes at the step that completes n steps (k % n == 0), not at the one after it":
+        lambda k, n: k % n == 1,
+}
 
 
 def _feature_cases(rng: np.random.Generator, cases: int):
@@ -176,6 +358,7 @@ def _feature_cases(rng: np.random.Generator, cases: int):
         yield f"random {'ReLU ' if relu else ''}features {b} x {d}", t(f_dep), t(f_onl)
 
 
+@_catalogued
 def check_feature_similarity(batch_similarity, cases: int = 50, seed=None, tol: float = 1e-5) -> None:
     """sim(B): `batch_similarity(f_dep, f_onl)` is the mean over rows of the cosine similarity (Eqs. 3-4).
 
@@ -202,24 +385,41 @@ def check_feature_similarity(batch_similarity, cases: int = 50, seed=None, tol: 
 
 def check_feature_criterion(feature_switch, cases: int = 100, seed=None) -> None:
     """The feature criterion's test: `feature_switch(sim, sigma_f)` is True when sim <= sigma_f (inclusive)."""
-    run = _Run("feature criterion (feature_switch)", seed)
-    edge = [(0.97, 0.97), (0.98, 0.98), (0.9, 0.9), (1.0, 1.0), (0.0, 0.0), (-0.3, 0.5), (1.0, 0.97),
-            (float(np.nextafter(0.97, 1.0)), 0.97), (float(np.nextafter(0.97, 0.0)), 0.97), (0.5, 0.0)]
-    drawn = []
-    for _ in range(cases):
-        sigma_f = float(run.rng.choice([0.9, 0.97, 0.98, run.rng.random()]))
-        sim = float(np.clip(sigma_f + run.rng.normal(0, 0.02), -1, 1)) if run.rng.random() < 0.7 \
-            else float(run.rng.uniform(-1, 1))
-        drawn.append((sim, sigma_f))
-    for sim, sigma_f in edge + drawn:
-        what = f"feature_switch(sim={sim!r}, sigma_f={sigma_f!r})"
-        expected = Feature(sigma_f=sigma_f).triggered(sim)
-        got = _as_bool(run, what, run.call(feature_switch, what, sim, sigma_f))
-        if got != expected:
-            why = "the paper's test is inclusive: sim(B) <= sigma_f switches" if sim == sigma_f else ""
-            run.fail(what, expected, got, why=why)
-        run.cases += 1
-    run.passed()
+    edge = [(0.97, 0.97), (0.5, 0.97), (0.98, 0.98), (0.9, 0.9), (1.0, 1.0), (0.0, 0.0), (-0.3, 0.5), (1.0, 0.97),
+            (float(np.nextafter(0.97, 1.0)), 0.97), (float(np.nextafter(0.97, 0.0)), 0.97), (0.5, 0.0),
+            (-0.99, 0.97)]
+
+    def draw(rng):
+        sigma_f = float(rng.choice([0.9, 0.97, 0.98, rng.random()]))
+        sim = float(np.clip(sigma_f + rng.normal(0, 0.02), -1, 1)) if rng.random() < 0.7 \
+            else float(rng.uniform(-1, 1))
+        return {"sim": sim, "sigma_f": sigma_f}
+
+    def reference(sim, sigma_f):
+        return Feature(sigma_f=sigma_f).triggered(sim)
+
+    def why(case):
+        return "the paper's test is inclusive: sim(B) <= sigma_f switches" if case["sim"] == case["sigma_f"] else ""
+
+    compare(feature_switch, reference, draw, edge_cases=[{"sim": a, "sigma_f": b} for a, b in edge], draws=cases,
+            mistakes=FEATURE_SWITCH_MISTAKES, name="feature_switch", label="feature criterion (feature_switch)",
+            seed=seed, why=why)
+
+
+FEATURE_SWITCH_MISTAKES = {
+    "the test is inclusive: sim(B) <= sigma_f switches, so a strict < misses the exact ties":
+        lambda sim, sigma_f: sim < sigma_f,
+    "switch when the networks have drifted apart, at low similarity (sim <= sigma_f), not at high similarity":
+        lambda sim, sigma_f: sim >= sigma_f,
+    "the test is sim(B) <= sigma_f: both the direction (low similarity switches) and the tie are reversed here":
+        lambda sim, sigma_f: sim > sigma_f,
+    "sigma_f is the threshold: a similarity just below 1 is not enough to switch":
+        lambda sim, sigma_f: sim < 1.0,
+    "sigma_f is a threshold on the similarity itself, not on the distance 1 - sim":
+        lambda sim, sigma_f: 1.0 - sim <= sigma_f,
+    "a negative similarity (features pointing apart) is below every sigma_f: do not take abs(sim)":
+        lambda sim, sigma_f: abs(sim) <= sigma_f,
+}
 
 
 # --- ex02: RSI (Sec. 5.2, Eq. 2) -----------------------------------------------------------------------
@@ -230,7 +430,6 @@ def check_rsi(rsi, cases: int = 200, seed=None) -> None:
 
     Costs here are always >= 1 switch; rewards may be negative or zero.
     """
-    run = _Run("RSI (rsi)", seed)
     # (reward, cost, ref_reward, ref_cost, sigma or None for the default)
     edge = [(13.0, 1.0, 13.0, 15152.0, None), (13.0, 1.0, 13.0, 64.0, None), (13.0, 1.0, 13.0, 7210.0, None),
             (13.0, 1.0, 13.0, 1000.0, None),                      # the paper's GYMIC row (Table 1)
@@ -244,28 +443,54 @@ def check_rsi(rsi, cases: int = 200, seed=None) -> None:
             (-15.0, 3.0, -10.0, 300.0, 0.5), (-14.0, 3.0, -10.0, 300.0, 0.5),
             (0.0, 10.0, 0.0, 100.0, None), (0.5, 10.0, 0.0, 100.0, None), (-0.5, 10.0, 0.0, 100.0, None),
             (21.0, 50.0, 20.0, 50_000.0, 0.0), (20.0, 50.0, 20.0, 50_000.0, 0.0),
-            (100.0, 1.0, 20.0, 2.5, 0.9)]
-    drawn = []
-    for _ in range(cases):
-        ref_reward = float(run.rng.choice([-1, 1, 1])) * float(10 ** run.rng.uniform(-1, 3))
-        if run.rng.random() < 0.05:
+            (100.0, 1.0, 20.0, 2.5, 0.9), (8.5, 10.0, 10.0, 1000.0, None)]
+    names = ("reward", "cost", "ref_reward", "ref_cost", "sigma")
+
+    def case(values):
+        return {k: v for k, v in zip(names, values) if v is not None}
+
+    def draw(rng):
+        ref_reward = float(rng.choice([-1, 1, 1])) * float(10 ** rng.uniform(-1, 3))
+        if rng.random() < 0.05:
             ref_reward = 0.0
-        reward = ref_reward * (1 + float(run.rng.uniform(-0.6, 0.6))) + float(run.rng.normal(0, 0.1))
-        ref_cost = float(np.round(10 ** run.rng.uniform(0, 6)))
-        cost = float(max(1.0, np.round(ref_cost * 10 ** run.rng.uniform(-5, 0.5))))
-        sigma = None if run.rng.random() < 0.5 else float(run.rng.choice([0.0, 0.1, 0.2, 0.5, run.rng.uniform(0, 0.9)]))
-        drawn.append((reward, cost, ref_reward, ref_cost, sigma))
-    for reward, cost, ref_reward, ref_cost, sigma in edge + drawn:
-        args = (reward, cost, ref_reward, ref_cost)
-        kwargs = {} if sigma is None else {"sigma": sigma}
-        shown = ", ".join(f"{k}={v!r}" for k, v in zip(("reward", "cost", "ref_reward", "ref_cost"), args))
-        what = f"rsi({shown}{'' if sigma is None else f', sigma={sigma!r}'})"
-        expected = _ref_rsi(*args, **kwargs)
-        got = _as_float(run, what, run.call(rsi, what, *args, **kwargs))
-        if not math.isclose(got, expected, rel_tol=1e-9, abs_tol=1e-12):
-            run.fail(what, expected, got)
-        run.cases += 1
-    run.passed()
+        reward = ref_reward * (1 + float(rng.uniform(-0.6, 0.6))) + float(rng.normal(0, 0.1))
+        ref_cost = float(np.round(10 ** rng.uniform(0, 6)))
+        cost = float(max(1.0, np.round(ref_cost * 10 ** rng.uniform(-5, 0.5))))
+        sigma = None if rng.random() < 0.5 else float(rng.choice([0.0, 0.1, 0.2, 0.5, rng.uniform(0, 0.9)]))
+        return case((reward, cost, ref_reward, ref_cost, sigma))
+
+    compare(rsi, _ref_rsi, draw, edge_cases=[case(e) for e in edge], draws=cases, mistakes=RSI_MISTAKES,
+            name="rsi", label="RSI (rsi)", seed=seed)
+
+
+def _rsi_with(*, log=math.log, strict=True, signed=True, floor=True, inverted=False, indicator=True,
+              threshold=None, default_sigma=0.2):
+    """A wrong RSI for the catalogue: Eq. 2 with one of its pieces changed."""
+    def wrong(reward, cost, ref_reward, ref_cost, sigma=default_sigma):
+        bar = threshold(ref_reward, sigma) if threshold else \
+            (1 - (float(np.sign(ref_reward)) if signed else 1.0) * sigma) * ref_reward
+        passed = reward > bar if strict else reward >= bar
+        ratio = cost / ref_cost if inverted else ref_cost / cost
+        value = log(max(ratio, 1.0) if floor else ratio)
+        return value if (passed or not indicator) else 0.0
+    return wrong
+
+
+RSI_MISTAKES = {
+    "Eq. 2 uses the natural log: math.log, not math.log10 (ln 15152 = 9.63)": _rsi_with(log=math.log10),
+    "the reward test is strict: R > (1 - sign(R^) sigma) R^, and a reward exactly at the threshold fails":
+        _rsi_with(strict=False),
+    "with a negative R^ the threshold is (1 + sigma) R^: multiply sigma by sign(R^)": _rsi_with(signed=False),
+    "RSI is never negative: ln(max(C^/C, 1)), so a criterion costlier than the reference scores 0":
+        _rsi_with(floor=False),
+    "the ratio is C^/C, the reference cost over the criterion's: fewer switches give a higher RSI":
+        _rsi_with(inverted=True),
+    "RSI is 0 when the reward drops by more than sigma: multiply by the indicator 1[R > (1 - sign(R^) sigma) R^]":
+        _rsi_with(indicator=False),
+    "the threshold is (1 - sign(R^) sigma) R^ (the reward may lose a fraction sigma), not sigma R^":
+        _rsi_with(threshold=lambda r, s: s * r),
+    "the paper's sigma_RSI is 0.2: keep it as the default": _rsi_with(default_sigma=0.1),
+}
 
 
 # --- ex03: SimHash and the visitation criterion (Sec. 4.4, Alg. 2) -------------------------------------
@@ -300,13 +525,24 @@ def _check_phi(phi, run: _Run, cases: int) -> None:
 
 def _check_trigger(is_switch_count, run: _Run) -> None:
     counts = list(range(0, 1100)) + [2 ** j + d for j in range(11, 61) for d in (-1, 0, 1)] + [3 * 2 ** 40]
-    for n in counts:
-        what = f"is_switch_count({n})"
-        expected = is_power_of(n, 2)
-        got = _as_bool(run, what, run.call(is_switch_count, what, n))
-        if got != expected:
-            run.fail(what, expected, got, why="0 has no visits and is not in {1, 2, 4, ...}" if n == 0 else "")
-        run.cases += 1
+    compare(is_switch_count, lambda n: is_power_of(n, 2), [{"n": n} for n in counts], mistakes=TRIGGER_MISTAKES,
+            name="is_switch_count", label=run.label, seed=run.seed, replay_seed=run.replay_seed,
+            why=lambda case: "0 has no visits and is not in {1, 2, 4, ...}" if case["n"] == 0 else "")
+    run.cases = len(counts)
+
+
+TRIGGER_MISTAKES = {
+    "0 visits is not in {1, 2, 4, ...}: n & (n - 1) == 0 holds for n = 0 too, so test n >= 1 as well":
+        lambda n: n & (n - 1) == 0,
+    "math.log2 rounds: 2**50 + 1 has log2 exactly 50.0 in floating point; test the bits, n & (n - 1) == 0":
+        lambda n: n > 0 and math.log2(n).is_integer(),
+    "every power of two but 1 is even, yet not every even number is a power of two (and 1 = 2**0 counts)":
+        lambda n: n % 2 == 0,
+    "the first visit (n = 1 = 2**0) is a doubling too: it triggers": lambda n: n >= 2 and n & (n - 1) == 0,
+    "n is the count after this visit is added: test n itself, not n + 1": lambda n: (n + 1) & n == 0,
+    "the doublings go on for the whole run (1, 2, 4, ..., 2**60): test the bit pattern, not a list":
+        lambda n: n in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024),
+}
 
 
 def _visit_streams(rng: np.random.Generator, cases: int):
@@ -342,6 +578,7 @@ def _check_counter(counter_class, run: _Run, cases: int) -> None:
         run.cases += 1
 
 
+@_catalogued
 def check_visitation(phi=None, is_switch_count=None, counter=None, cases: int = 20, seed=None) -> None:
     """The visitation criterion's pieces; pass any of them (each prints its own ✓ line).
 
@@ -352,7 +589,7 @@ def check_visitation(phi=None, is_switch_count=None, counter=None, cases: int = 
     """
     if phi is None and is_switch_count is None and counter is None:
         raise TypeError("check_visitation needs phi=..., is_switch_count=... or counter=...")
-    seq = np.random.SeedSequence() if seed is None else np.random.SeedSequence(seed)
+    seq = np.random.SeedSequence(seed)  # `_catalogued` always passes one: each part's seed comes from it
     parts = [("SimHash phi", phi, lambda r: _check_phi(phi, r, cases)),
              ("visitation trigger (is_switch_count)", is_switch_count, lambda r: _check_trigger(is_switch_count, r)),
              ("visitation counter", counter, lambda r: _check_counter(counter, r, cases))]
@@ -360,9 +597,10 @@ def check_visitation(phi=None, is_switch_count=None, counter=None, cases: int = 
         if fn is None:
             continue
         run = _Run(label if label != "visitation counter" else f"visitation counter ({_name(fn)})",
-                   None if seed is None else int(child.generate_state(1)[0]))
+                   int(child.generate_state(1)[0]), replay_seed=seed)
         body(run)
-        run.passed()
+        if fn is not is_switch_count:  # compare prints the trigger's own line
+            run.passed()
 
 
 # --- ex04: information-matrix doubling (Sec. 4.4, Alg. 2) ----------------------------------------------
@@ -374,7 +612,12 @@ def _psi_streams(rng: np.random.Generator, cases: int):
              (8, 4, 6, 150, 2.0), (3, 3, 4, 100, 0.5)]
     drawn = [(int(rng.choice([1, 2, 4, 8])), int(rng.choice([1, 2, 4, 25])), int(rng.choice([1, 3, 8])),
               int(rng.integers(20, 150)), float(rng.choice([1.0, 1.0, 0.5, 2.0]))) for _ in range(cases)]
-    for bits, actions, max_len, episodes, lam in fixed + drawn:
+    yield ("dim=1, lam=1.0, psi = [0] at every step (Lambda_h never grows: no switch)", 1, 1.0,
+           [(e, 0, np.array([0.0])) for e in range(5)])
+    for i, (bits, actions, max_len, episodes, lam) in enumerate(fixed + drawn):
+        if i == len(fixed):
+            yield ("dim=1, lam=1.0, psi = [1] at every step (lambda_min = 1 + visits: exact ties at 2, 4 and 8)",
+                   1, 1.0, [(e, 0, np.array([1.0])) for e in range(8)])
         patterns = rng.choice([-1.0, 1.0], size=(int(rng.integers(1, 6)), bits))  # repeated hashed states
         stream = []
         for e in range(episodes):
@@ -385,6 +628,7 @@ def _psi_streams(rng: np.random.Generator, cases: int):
                bits + 1, lam, stream)
 
 
+@_catalogued
 def check_info(info_class, cases: int = 20, seed=None) -> None:
     """Info: `info_class(dim, lam)` with `.observe(h, psi) -> bool` and `.on_switch()`, step by step.
 
@@ -404,10 +648,11 @@ def check_info(info_class, cases: int = 20, seed=None) -> None:
                     f"{switches}) of a stream with {desc}; lambda_min(Lambda_h) is now "
                     f"{reference.value[h]:.6g}, its reference {reference.reference[h]:.6g}")
             got = _as_bool(run, what, run.call(student.observe, what, h, psi.copy()))
-            # lambda_min exactly at 2 x reference: the eigen-solver's round-off may fall either side,
-            # so either answer is right there, and the reference follows the student's choice.
+            # lambda_min exactly at 2 x reference: for dim > 1 the eigen-solver's round-off may fall either
+            # side, so either answer is right there and the reference follows the student's choice; for
+            # dim = 1, lambda_min = lam + sum psi^2 is exact and a tie must switch (the test is >=).
             v, ref = reference.value[h], reference.reference[h]
-            tie = abs(v - 2 * ref) <= 1e-9 * max(1.0, abs(ref))
+            tie = dim > 1 and abs(v - 2 * ref) <= 1e-9 * max(1.0, abs(ref))
             if got != decision.switch and not tie:
                 run.fail(what, decision.switch, got)
             if got if tie else decision.switch:
@@ -461,6 +706,7 @@ def _shared(a: nn.Module, b: nn.Module) -> list[str]:
     return [name for name, t in a.state_dict().items() if t.numel() and t.untyped_storage().data_ptr() in theirs]
 
 
+@_catalogued
 def check_silent_bug(deploy, cases: int = 6, seed=None) -> None:
     """`deploy(deployed, online)` sets theta_dep <- theta_onl as a copy and returns the deployed network.
 
@@ -511,3 +757,183 @@ def check_silent_bug(deploy, cases: int = 6, seed=None) -> None:
                          why="copy the values (e.g. tensor.copy_), do not rebind .data or reuse tensors")
         run.cases += 1
     run.passed()
+
+
+# --- the catalogues of the stateful checks (see "known mistakes" above) ----------------------------------
+
+def _cos_rows(a, b):
+    return (a * b).sum(-1) / (a.norm(dim=-1) * b.norm(dim=-1))
+
+
+def _inplace_similarity(f_dep, f_onl):
+    f_dep /= f_dep.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    f_onl /= f_onl.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    both_zero = (f_dep == 0).all(-1) & (f_onl == 0).all(-1)
+    return float(torch.where(both_zero, torch.ones(len(f_dep)), (f_dep * f_onl).sum(-1)).mean())
+
+
+MISTAKES["check_feature_similarity"] = {
+    "sim(B) is the mean of one cosine per state (Eq. 4): take it row by row (dim=-1), not on the flattened batch":
+        {"batch_similarity": lambda a, b: float(torch.nn.functional.cosine_similarity(a.flatten(), b.flatten(), dim=0))},
+    "Eq. 4 averages the per-state similarities over the batch: mean, not sum":
+        {"batch_similarity": lambda a, b: float(_cos_rows(a, b).sum())},
+    "the cosine divides the dot product by both norms (Eq. 3): a plain dot product depends on the scale":
+        {"batch_similarity": lambda a, b: float((a * b).sum(-1).mean())},
+    "each row is one state: take the cosine along the feature dimension (dim=-1), then the mean over states":
+        {"batch_similarity": lambda a, b: float(torch.nn.functional.cosine_similarity(a, b, dim=0).mean())},
+    "guard the division: an all-zero feature row (every ReLU off) has norm 0, and 0 / 0 is nan":
+        {"batch_similarity": lambda a, b: float(_cos_rows(a, b).mean())},
+    "torch's cosine_similarity scores two all-zero rows 0; two zero vectors are identical, similarity 1":
+        {"batch_similarity": lambda a, b: float(torch.nn.functional.cosine_similarity(a, b, dim=-1).mean())},
+    "normalise copies (a / a.norm(...)), not the inputs in place (/=): the criterion reuses the features":
+        {"batch_similarity": _inplace_similarity},
+}
+
+
+def _signs(A, x):
+    return np.where(A @ np.ravel(x).astype(np.float32) >= 0, 1.0, -1.0)
+
+
+def _counter(key=lambda A, obs, action: (_signs(A, obs).tobytes(), int(action)), before=False, shared=False,
+             reset=False):
+    """A wrong visitation counter for the catalogue: Alg. 2's counting with one piece changed."""
+    class Counter:
+        def __init__(self, A):
+            self.A, self.counts, self.total = A, {}, 0
+
+        def visit(self, obs, action):
+            k = key(self.A, obs, action)
+            before_visit = self.total if shared else self.counts.get(k, 0)
+            self.total += 1
+            self.counts[k] = before_visit + 1 if not shared else 0
+            n = before_visit if before else before_visit + 1
+            fired = is_power_of(n, 2)
+            if fired and reset:
+                self.counts.clear()
+            return fired
+    return Counter
+
+
+MISTAKES["check_visitation"] = {
+    "np.sign(0) is 0: a projection of exactly 0 counts as +1 (np.where(p >= 0, 1.0, -1.0))":
+        {"phi": lambda A, x: np.sign(A @ np.ravel(x))},
+    "a projection of exactly 0 counts as +1: test p >= 0, not p > 0":
+        {"phi": lambda A, x: np.where(A @ np.ravel(x) > 0, 1.0, -1.0)},
+    "flatten x first (g is np.ravel): A has one column per entry of the flattened state":
+        {"phi": lambda A, x: np.where(A @ x >= 0, 1.0, -1.0)},
+    "phi is a vector of signs, +1 or -1, not of bits 0 / 1":
+        {"phi": lambda A, x: (A @ np.ravel(x) >= 0).astype(np.float64)},
+    "hash the whole (stacked) state, not its first entry or frame":
+        {"phi": lambda A, x: np.where(A @ np.ravel(np.asarray(x)[0]) >= 0, 1.0, -1.0)},
+    "A is (k, D): project with A @ g(x), giving k signs, not with A.T":
+        {"phi": lambda A, x: np.where(A.T @ np.ravel(x) >= 0, 1.0, -1.0)},
+    "count the pair (phi(x), a): the same state with another action is another pair":
+        {"counter": _counter(key=lambda A, obs, action: _signs(A, obs).tobytes())},
+    "count hashed states: a rescaled copy of a state has the same signs phi(x), hence the same count":
+        {"counter": _counter(key=lambda A, obs, action: (np.asarray(obs).tobytes(), int(action)))},
+    "increment first, then test: the first visit of a pair (count 1) triggers":
+        {"counter": _counter(before=True)},
+    "keep one count per hashed pair (a dict keyed on (phi(x), a)), not one count of all visits":
+        {"counter": _counter(shared=True)},
+    "for discrete actions the key is (phi(x), a): hash the state alone (A has one column per state entry), "
+    "then pair its signs with the action index":
+        {"counter": _counter(key=lambda A, obs, action: _signs(A, np.append(np.ravel(obs), action)).tobytes())},
+    "the counts are never reset: Alg. 2 counts every visit of the whole run":
+        {"counter": _counter(reset=True)},
+}
+
+
+def _info(strict=False, own_bucket_only=False, never=False, shared=False, zeros=False, largest=False):
+    """A wrong InfoSwitch for the catalogue: the doubling rule with one piece changed."""
+    class InfoSwitch:
+        def __init__(self, dim, lam=1.0):
+            self.dim, self.lam = dim, lam
+            self.matrices, self.value, self.reference, self.seen_at, self.switches = {}, {}, {}, {}, 0
+
+        def _stat(self, m):
+            values = np.linalg.eigvalsh(m)
+            return float(values[-1] if largest else values[0])
+
+        def observe(self, h, psi):
+            h = 0 if shared else h
+            if h not in self.matrices:
+                self.matrices[h] = (0.0 if zeros else self.lam) * np.eye(self.dim)
+                self.value[h] = self.reference[h] = self._stat(self.matrices[h])
+            elif self.seen_at[h] < self.switches and not (never or own_bucket_only):
+                self.reference[h] = self.value[h]
+            self.seen_at[h] = self.switches
+            self.matrices[h] += np.outer(psi, psi)
+            self.value[h] = self._stat(self.matrices[h])
+            fired = self.value[h] > 2 * self.reference[h] if strict else self.value[h] >= 2 * self.reference[h]
+            if fired and own_bucket_only:
+                self.reference[h] = self.value[h]
+            return fired
+
+        def on_switch(self):
+            self.switches += 1
+    return InfoSwitch
+
+
+MISTAKES["check_info"] = {
+    "the doubling test is inclusive: lambda_min >= 2 x reference (with one-entry psi the tie is exact)":
+        {"info_class": _info(strict=True)},
+    "a switch resets the reference of every h (Lambda_h as it stood then), not only of the h that fired":
+        {"info_class": _info(own_bucket_only=True)},
+    "after a switch the reference is lambda_min(Lambda_h) at that switch, not the starting lam":
+        {"info_class": _info(never=True)},
+    "keep one matrix Lambda_h per episode timestep h, not one for all steps":
+        {"info_class": _info(shared=True)},
+    "Lambda_h starts at lam x I, so lambda_min starts at lam, not 0":
+        {"info_class": _info(zeros=True)},
+    "the criterion tracks the smallest eigenvalue (the least explored direction), not the largest":
+        {"info_class": _info(largest=True)},
+}
+
+
+def _rebind_data(deployed, online):
+    for d, o in zip(deployed.parameters(), online.parameters()):
+        d.data = o.data
+    return deployed
+
+
+def _reversed_copy(deployed, online):
+    with torch.no_grad():
+        for d, o in zip(deployed.parameters(), online.parameters()):
+            o.copy_(d)
+    return deployed
+
+
+def _weights_only(deployed, online):
+    with torch.no_grad():
+        for (name, d), o in zip(deployed.named_parameters(), online.parameters()):
+            if name.endswith("weight") and d.dim() > 1:
+                d.copy_(o)
+    return deployed
+
+
+def _copy_with_grad(deployed, online):
+    for d, o in zip(deployed.parameters(), online.parameters()):
+        d.copy_(o)
+    return deployed
+
+
+def _rebind_loop_variable(deployed, online):
+    for d, o in zip(deployed.parameters(), online.parameters()):
+        d = o.detach().clone()  # noqa: F841  (the mistake: the name is rebound, the tensor untouched)
+    return deployed
+
+
+MISTAKES["check_silent_bug"] = {
+    "returning online makes the deployed network the online one: it then follows every update":
+        {"deploy": lambda deployed, online: online},
+    "d.data = o.data rebinds the tensor, so the two networks share memory: copy the values, d.copy_(o)":
+        {"deploy": _rebind_data},
+    "deploy copies online into deployed (theta_dep <- theta_onl), not deployed into online":
+        {"deploy": _reversed_copy},
+    "copy every parameter: the biases (and LayerNorm's affine terms) too, not only the weight matrices":
+        {"deploy": _weights_only},
+    "copy_ into a parameter needs torch.no_grad(): the copy is not part of any gradient":
+        {"deploy": _copy_with_grad},
+    "assigning to the loop variable (d = o.clone()) changes nothing: copy into the tensor, d.copy_(o)":
+        {"deploy": _rebind_loop_variable},
+}

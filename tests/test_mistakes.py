@@ -1,0 +1,127 @@
+"""Every catalogued wrong answer (lsrl_lab/checks.py) fails its check with its own hint, on several seeds, and
+a correct answer passes; a failure's printed seed replays it exactly (check_visitation included); the
+public `checks.compare` names a mistake only when the student's outputs are that mistake's."""
+
+import pytest
+import torch
+
+from lsrl_lab import checks
+
+SEEDS = (0, 1, 2)
+
+PURE = {  # check -> (catalogue, the parameter it takes)
+    checks.check_fix: (checks.FIX_MISTAKES, "should_switch"),
+    checks.check_feature_criterion: (checks.FEATURE_SWITCH_MISTAKES, "feature_switch"),
+    checks.check_rsi: (checks.RSI_MISTAKES, "rsi"),
+}
+STATEFUL = {name: getattr(checks, name) for name in checks.MISTAKES}
+
+
+def _cases():
+    for check, (catalogue, param) in PURE.items():
+        for hint, wrong in catalogue.items():
+            yield check, {param: wrong}, hint
+    for hint, wrong in checks.TRIGGER_MISTAKES.items():
+        yield checks.check_visitation, {"is_switch_count": wrong}, hint
+    for name, catalogue in checks.MISTAKES.items():
+        for hint, answer in catalogue.items():
+            yield STATEFUL[name], answer, hint
+
+
+CASES = list(_cases())
+
+
+def test_every_exercise_has_at_least_six_catalogued_mistakes():
+    per_exercise = {"ex01": len(checks.FIX_MISTAKES) + len(checks.FEATURE_SWITCH_MISTAKES)
+                    + len(checks.MISTAKES["check_feature_similarity"]),
+                    "ex02": len(checks.RSI_MISTAKES),
+                    "ex03": len(checks.TRIGGER_MISTAKES) + len(checks.MISTAKES["check_visitation"]),
+                    "ex04": len(checks.MISTAKES["check_info"]), "ex05": len(checks.MISTAKES["check_silent_bug"])}
+    assert all(n >= 6 for n in per_exercise.values()), per_exercise
+    hints = [hint for _, _, hint in CASES]
+    assert len(hints) == len(set(hints)), "two mistakes share a hint"
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("check, answer, hint", CASES, ids=[h[:60] for _, _, h in CASES])
+def test_a_catalogued_mistake_fails_with_its_own_hint(check, answer, hint, seed):
+    with pytest.raises(AssertionError) as failure:
+        check(**answer, seed=seed)
+    message = str(failure.value)
+    assert f"known mistake: {hint}" in message, message
+    assert message.count("known mistake:") == 1
+
+
+def _similarity(f_dep, f_onl):
+    return checks._ref_batch_similarity(f_dep, f_onl)
+
+
+class _Counter:
+    def __init__(self, A):
+        self.A, self.counts = A, {}
+
+    def visit(self, obs, action):
+        key = (checks._signs(self.A, obs).tobytes(), int(action))
+        self.counts[key] = self.counts.get(key, 0) + 1
+        return checks.is_power_of(self.counts[key], 2)
+
+
+def _deploy(deployed, online):
+    with torch.no_grad():
+        for d, o in zip(deployed.parameters(), online.parameters()):
+            d.copy_(o)
+    return deployed
+
+
+def test_correct_answers_pass_every_check(capsys):
+    checks.check_fix(lambda k, n: k % n == 0, seed=0)
+    checks.check_feature_criterion(lambda sim, sigma_f: sim <= sigma_f, seed=0)
+    checks.check_rsi(checks._ref_rsi, seed=0)
+    checks.check_feature_similarity(_similarity, seed=0)
+    checks.check_visitation(phi=checks._signs, is_switch_count=lambda n: n >= 1 and n & (n - 1) == 0,
+                            counter=_Counter, seed=0)
+    checks.check_silent_bug(_deploy, seed=0)
+    assert capsys.readouterr().out.count("✓") == 8
+
+
+def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
+    strict = checks.MISTAKES["check_info"][next(h for h in checks.MISTAKES["check_info"] if "inclusive" in h)]
+    for seed in range(5):
+        with pytest.raises(AssertionError, match="dim=1"):
+            checks.check_info(**strict, seed=seed)
+
+
+def test_check_visitations_printed_seed_replays_the_same_case():
+    wrong = next(iter(a for h, a in checks.MISTAKES["check_visitation"].items() if "another action" in h))
+    with pytest.raises(AssertionError) as first:
+        checks.check_visitation(phi=checks._signs, **wrong)          # a fresh seed, printed with the failure
+    message = str(first.value)
+    seed = int(message.rsplit("seed=", 1)[1].rstrip(")"))
+    with pytest.raises(AssertionError) as again:
+        checks.check_visitation(phi=checks._signs, **wrong, seed=seed)
+    assert str(again.value) == message
+
+
+def test_compare_names_a_mistake_only_when_the_outputs_are_that_mistakes():
+    def reference(x):
+        return x * x
+
+    mistakes = {"squares, not doubles": lambda x: 2 * x, "cubes": lambda x: x ** 3}
+    draw = lambda rng: {"x": float(rng.integers(-5, 6))}  # noqa: E731
+    with pytest.raises(AssertionError, match="known mistake: squares, not doubles"):
+        checks.compare(lambda x: x + x, reference, draw, mistakes=mistakes, seed=0)
+    with pytest.raises(AssertionError) as other:   # wrong, but like no catalogued mistake on every case
+        checks.compare(lambda x: x * x if x > 0 else 0.0, reference, draw, mistakes=mistakes, seed=0)
+    assert "known mistake" not in str(other.value) and "expected" in str(other.value)
+    checks.compare(lambda x: x ** 2, reference, draw, edge_cases=[{"x": 0.0}, {"x": -1.5}], seed=0)
+
+
+def test_compare_reports_a_stub_and_a_crash_as_before():
+    def stub(x):
+        raise NotImplementedError("Exercise: square x")
+
+    with pytest.raises(AssertionError, match="is not implemented yet"):
+        checks.compare(stub, lambda x: x * x, [{"x": 1.0}])
+    with pytest.raises(AssertionError, match=r"f\(x=2.0\) raised ZeroDivisionError"):
+        checks.compare(lambda x: 1 / (x - 2), lambda x: 1 / (x - 2) if x != 2 else 0.0, [{"x": 1.0}, {"x": 2.0}],
+                       name="f")
