@@ -9,7 +9,10 @@ Every check runs the student's code on fresh random inputs (a numpy Generator se
 or from `seed=` to reproduce a failure) plus hand-picked edge cases, and either prints one ✓ line or
 raises AssertionError naming the failing input, the expected value and the value it got. A stub that
 still raises NotImplementedError fails with "... is not implemented yet". The checks call the library
-(criteria, metrics, hashing) for the expected values; they never print the reference's code.
+(criteria, metrics, hashing) for the expected values; they never print the reference's code. Each check
+carries a catalogue of known mistakes (see "known mistakes" below): a failure that matches one adds
+"known mistake: <hint>". `compare` is the public helper to write a new exercise's check with
+(docs/instructors.md).
 
 | check | exercise | student's code | reference |
 |---|---|---|---|
@@ -41,8 +44,8 @@ from .criteria.visitation import Visitation
 from .hashing import SimHash
 from .metrics import rsi as _ref_rsi
 
-__all__ = ["check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
-           "check_visitation", "check_info", "check_silent_bug"]
+__all__ = ["compare", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
+           "check_visitation", "check_info", "check_silent_bug", "MISTAKES"]
 
 
 # --- shared machinery -------------------------------------------------------------------------------

@@ -124,8 +124,10 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", default=None, help="where your runs go (default: runs/lab-<name>-<domain>)")
     lb.add_argument("--dry-run", action="store_true", help="check the comparison is fair, list the runs, stop")
 
-    e = sub.add_parser("exercises", help="generate exercises/ from solutions/, or check it is up to date")
-    e.add_argument("action", choices=["build", "check"])
+    e = sub.add_parser("exercises", help="instructors: new (scaffold an exercise), sync (the .ipynb twins), "
+                       "build (exercises/ from solutions/), check (everything up to date, no marker slips)")
+    e.add_argument("action", choices=["new", "sync", "build", "check"])
+    e.add_argument("name", nargs="?", help="new: the exercise's name, e.g. ex06_c51_projection")
     e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
     e.add_argument("--exercises", default="exercises", help="exercises folder (default: exercises)")
     return p
@@ -272,15 +274,29 @@ def cmd_lab(args) -> int:
 
 def cmd_exercises(args) -> int:
     from . import course
+    if args.action == "new":
+        if not args.name:
+            raise LsrlError("exercises new needs a name (e.g. lsrl-lab exercises new ex06_c51_projection)")
+        py, nb = course.new(args.name, args.solutions)
+        exercise = course.build(args.solutions, args.exercises)
+        print(f"wrote {py} and {nb} (edit the .py; then `lsrl-lab exercises sync` and `build`), and "
+              f"{len(exercise)} exercise files in {args.exercises}/")
+        return 0
+    if args.name:
+        raise LsrlError(f"exercises {args.action} takes no name (only `exercises new NAME` does)")
+    if args.action == "sync":
+        written = course.sync(args.solutions, "notebooks") if Path("notebooks").is_dir() else course.sync(args.solutions)
+        print(f"{len(written)} notebook twin(s) rewritten" + "".join(f"\n  {p}" for p in written))
+        return 0
     if args.action == "build":
         written = course.build(args.solutions, args.exercises)
         print(f"{len(written)} exercise files up to date in {args.exercises}/")
         return 0
     stale = course.check(args.solutions, args.exercises)
     if stale:
-        print("exercises are stale (run `lsrl-lab exercises build`):\n  " + "\n  ".join(map(str, stale)))
+        print("not up to date (run `lsrl-lab exercises sync`, then `build`):\n  " + "\n  ".join(map(str, stale)))
         return 1
-    print(f"{args.exercises}/ is up to date with {args.solutions}/")
+    print(f"{args.exercises}/ and the notebooks of {args.solutions}/ are up to date")
     return 0
 
 

@@ -14,6 +14,7 @@ import jupytext
 import pytest
 
 from lsrl_lab import checks, course
+from lsrl_lab.cli import main
 from lsrl_lab.errors import LsrlError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,9 +38,14 @@ def course_copy(tmp_path):
     return tmp_path / "solutions", tmp_path / "exercises"
 
 
+def _checks_in(source: str) -> int:
+    """How many checks a cell calls: the library's check_* or the public checks.compare."""
+    return source.count("checks.check_") + source.count("checks.compare(")
+
+
 def _check_calls(path: Path) -> int:
     """How many checks a notebook calls (in its code cells)."""
-    return sum(c.source.count("checks.check_") for c in jupytext.read(path).cells if c.cell_type == "code")
+    return sum(_checks_in(c.source) for c in jupytext.read(path).cells if c.cell_type == "code")
 
 
 # --- the committed files --------------------------------------------------------------------------
@@ -58,7 +64,7 @@ def test_exercises_are_up_to_date():
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
 def test_solution_notebook_twin_is_current(solution):
     assert course.notebook_is_current(solution), \
-        f"{solution.with_suffix('.ipynb').name} is stale: run `jupytext --sync {solution}`"
+        f"{solution.with_suffix('.ipynb').name} is stale: run `lsrl-lab exercises sync`"
 
 
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
@@ -91,13 +97,13 @@ def test_untouched_exercise_fails_every_check(name, smoke):
         try:
             exec(compile(cell.source, f"{name}:cell{i}", "exec"), namespace)
         except AssertionError as e:
-            assert "checks.check_" in cell.source, f"cell {i} failed an assertion outside a check: {e}"
+            assert _checks_in(cell.source), f"cell {i} failed an assertion outside a check: {e}"
             assert "not implemented yet" in str(e), str(e)
             failed_checks += 1
         except NotImplementedError:
-            assert "checks.check_" not in cell.source  # demos that call a stub may raise it
+            assert not _checks_in(cell.source)  # demos that call a stub may raise it
         else:
-            assert "checks.check_" not in cell.source, f"check cell {i} passed on the untouched exercise"
+            assert not _checks_in(cell.source), f"check cell {i} passed on the untouched exercise"
     assert failed_checks >= 1
 
 
@@ -167,7 +173,11 @@ def test_clear_solutions_keeps_indentation_and_uses_the_hint():
     ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION\n", 2, "inside the region"),
     ("# %%\n### BEGIN SOLUTION\n# %%\nx = 1\n### END SOLUTION\n", 3, "cell boundary"),
     ("### HINT: lost\n", 1, "outside a solution region"),
-    ("### BEGIN SOLUTIONS\n", 1, "malformed marker"),
+    ("### BEGIN SOLUTIONS\n", 1, "looks like a marker"),
+    # near misses, in any case or spacing: each would leak a solution into exercises/ or drop a hint
+    *[(f"x = 1\n{form}\ny = 2\n", 2, "looks like a marker but is not one") for form in (
+        "## BEGIN SOLUTION", "### begin solution", "###BEGIN", "###BEGIN SOLUTION", "#### END SOLUTION",
+        "### End Solution", "# BEGIN SOLUTION", "###END", "### HINT :", "###HINT: x", "## HINT: x", "### hint: x")],
 ])
 def test_unbalanced_markers_raise_with_file_and_line(text, line, words):
     with pytest.raises(LsrlError, match=f"ex.py:{line}: .*{words}"):
@@ -222,7 +232,9 @@ def test_editing_a_solution_and_rebuilding_updates_its_exercise(course_copy):
     assert edited != text
     solution.write_text(edited)
     stale = course.check(solutions, exercises)
-    assert sorted(stale) == sorted([f"{exercises / 'ex02_rsi.py'} (stale)", f"{exercises / 'ex02_rsi.ipynb'} (stale)"])
+    assert sorted(stale) == sorted([f"{exercises / 'ex02_rsi.py'} (stale)", f"{exercises / 'ex02_rsi.ipynb'} (stale)",
+                                    f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises sync`)"])
+    course.sync(solutions)
     course.build(solutions, exercises)
     assert course.check(solutions, exercises) == []
     assert "Exercise: start with the indicator" in (exercises / "ex02_rsi.py").read_text()
@@ -274,7 +286,66 @@ def test_solution_only_cells_are_dropped(tmp_path):
     (tmp_path / "solutions" / "ex.py").write_text(
         '# %% tags=["parameters"]\nN = 1\n\n# %% tags=["solution-only"]\nprint("the answer")\n\n'
         "# %%\ndef f():\n    ### BEGIN SOLUTION\n    return 42\n    ### END SOLUTION\n")
+    course.sync(tmp_path / "solutions")
     course.build(tmp_path / "solutions", tmp_path / "exercises")
     text = (tmp_path / "exercises" / "ex.py").read_text()
     assert "the answer" not in text and "return 42" not in text and "N = 1" in text
     assert course.check(tmp_path / "solutions", tmp_path / "exercises") == []
+
+
+# --- instructor tooling: new, sync, build, check --------------------------------------------------------
+
+
+def test_an_ordinary_comment_is_not_mistaken_for_a_marker():
+    text = "# Begin by flattening x\n# the end of the solution comes later\nx = 1\n"
+    assert course.clear_solutions(text) == text
+
+
+def test_check_fails_on_a_stale_solution_notebook(course_copy):
+    solutions, exercises = course_copy
+    py = solutions / "ex02_rsi.py"
+    py.write_text(py.read_text().replace("**Wall time:** about", "**Wall time:** roughly about"))
+    course.build(solutions, exercises)                    # exercises/ follows the .py ...
+    assert course.check(solutions, exercises) == [f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises sync`)"]
+    assert course.sync(solutions) == [solutions / "ex02_rsi.ipynb"]   # ... and sync fixes the twin
+    assert course.check(solutions, exercises) == []
+
+
+def test_check_flags_a_solution_region_left_in_an_exercise(course_copy):
+    solutions, exercises = course_copy
+    ex = exercises / "ex01_fix_and_feature.py"
+    ex.write_text(ex.read_text() + "\n# %%\n### BEGIN SOLUTION\nanswer = 42\n### END SOLUTION\n")
+    problems = course.check(solutions, exercises)
+    assert any("ex01_fix_and_feature.py:" in p and "solution marker left in an exercise" in p for p in problems)
+
+
+def test_sync_never_overwrites_a_notebook_edited_in_jupyter(course_copy):
+    solutions, _ = course_copy
+    nb = solutions / "ex02_rsi.ipynb"
+    edited = json.loads(nb.read_text())
+    edited["cells"][0]["source"] = "# edited in Jupyter"
+    nb.write_text(json.dumps(edited))
+    with pytest.raises(LsrlError, match="is newer than ex02_rsi.py and differs"):
+        course.sync(solutions)
+    assert json.loads(nb.read_text())["cells"][0]["source"] == "# edited in Jupyter"
+
+
+def test_a_scaffolded_exercise_builds_checks_and_runs(course_copy, smoke, capsys):
+    solutions, exercises = course_copy
+    assert main(["exercises", "new", "ex06_last_tenth", "--solutions", str(solutions),
+                 "--exercises", str(exercises)]) == 0
+    assert main(["exercises", "check", "--solutions", str(solutions), "--exercises", str(exercises)]) == 0
+    capsys.readouterr()
+    solution = solutions / "ex06_last_tenth.py"
+    test_solution_layout(solution)                       # the rules every exercise follows
+    runpy.run_path(str(solution), run_name="__main__")   # the reference passes its own check
+    assert "✓ last_tenth_mean" in capsys.readouterr().out
+    nb = jupytext.read(exercises / "ex06_last_tenth.py")  # the student's version: the check says so
+    namespace = {"__name__": "__main__"}
+    with pytest.raises(AssertionError, match="not implemented yet"):
+        for cell in (c for c in nb.cells if c.cell_type == "code"):
+            exec(compile(cell.source, "ex06", "exec"), namespace)
+    with pytest.raises(LsrlError, match="exists already"):
+        course.new("ex06_last_tenth", solutions)
+    with pytest.raises(LsrlError, match="lower-case letters"):
+        course.new("Ex 7", solutions)

@@ -23,11 +23,11 @@ def test_there_are_lessons():
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_pair_has_not_drifted(script):
     twin = script.with_suffix(".ipynb")
-    assert twin.exists(), f"{script.name} has no .ipynb twin; run `jupytext --sync {script}`"
+    assert twin.exists(), f"{script.name} has no .ipynb twin; run `lsrl-lab exercises sync`"
     from_py = jupytext.read(script)
     from_ipynb = nbformat.read(twin, as_version=4)
     assert _cells(from_py) == _cells(from_ipynb), (
-        f"{script.name} and {twin.name} have drifted; run `jupytext --sync` on the one you edited")
+        f"{script.name} and {twin.name} have drifted; edit the .py and run `lsrl-lab exercises sync`")
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
