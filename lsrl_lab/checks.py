@@ -45,7 +45,8 @@ from .hashing import SimHash
 from .metrics import rsi as _ref_rsi
 
 __all__ = ["compare", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
-           "check_visitation", "check_info", "check_silent_bug", "MISTAKES"]
+           "check_visitation", "check_info", "check_silent_bug", "check_c51_projection", "check_tanh_log_prob",
+           "check_gaussian_kl", "MISTAKES"]
 
 
 # --- shared machinery -------------------------------------------------------------------------------
@@ -157,23 +158,46 @@ class _Failed(Exception):
 def _same(a, b, rel_tol: float, abs_tol: float) -> bool:
     if isinstance(a, _Failed) or isinstance(b, _Failed):
         return a == b
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
+                and bool(np.allclose(a, b, rtol=rel_tol, atol=abs_tol, equal_nan=True)))
     if isinstance(a, bool) or isinstance(b, bool):
         return a is b
     return math.isclose(a, b, rel_tol=rel_tol, abs_tol=abs_tol) or (math.isnan(a) and math.isnan(b))
 
 
-def _output(fn, case: dict, kind):
-    """fn(**case) as a bool or float, or _Failed; never raises."""
+def _kind(value):
+    """What a reference returns: bool, float (one number) or np.ndarray (an array or a tensor)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool
+    if isinstance(value, (torch.Tensor, np.ndarray)) and np.ndim(value if isinstance(value, np.ndarray)
+                                                                     else value.detach().cpu().numpy()) > 0:
+        return np.ndarray
+    return float
+
+
+def _as_kind(got, kind):
+    """got as the reference's kind, or _Failed naming what came back."""
+    if kind is bool:
+        if isinstance(got, torch.Tensor) and got.numel() == 1:
+            got = got.item()
+        return bool(got) if isinstance(got, (bool, np.bool_)) else _Failed(TypeError(f"returned {got!r}"), got)
     try:
-        got = fn(**{k: (v.copy() if hasattr(v, "copy") else v) for k, v in case.items()})
-        if kind is bool:
-            if isinstance(got, torch.Tensor) and got.numel() == 1:
-                got = got.item()
-            return bool(got) if isinstance(got, (bool, np.bool_)) else _Failed(TypeError(f"returned {got!r}"), got)
-        try:
-            return float(got)
-        except (TypeError, ValueError) as e:
-            return _Failed(e, got)
+        if kind is np.ndarray:
+            return np.asarray(got.detach().cpu().numpy() if isinstance(got, torch.Tensor) else got, dtype=np.float64)
+        return float(got)
+    except (TypeError, ValueError, AttributeError) as e:
+        return _Failed(e, got)
+
+
+def _copied(value):
+    return value.clone() if isinstance(value, torch.Tensor) else value.copy() if hasattr(value, "copy") else value
+
+
+def _output(fn, case: dict, kind):
+    """fn(**case) as the reference's kind, or _Failed; never raises."""
+    try:
+        return _as_kind(fn(**{k: _copied(v) for k, v in case.items()}), kind)
     except Exception as e:  # noqa: BLE001  (a wrong answer may crash: that is its output)
         return _Failed(e)
 
@@ -184,7 +208,8 @@ def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: i
     """Check a student's pure function against the reference on edge cases and random cases; name known mistakes.
 
     Args:
-        student, reference: called with keyword arguments; both return a bool, or both a number.
+        student, reference: called with keyword arguments (on copies); both return a bool, or a number, or
+            an array / tensor (compared entry by entry within rel_tol and abs_tol).
         cases: `draw(rng) -> dict` of keyword arguments (called `draws` times with a seeded Generator),
             or a list of such dicts.
         edge_cases: dicts of keyword arguments tried first (the hand-picked cases).
@@ -201,9 +226,9 @@ def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: i
     name = name or _name(reference)
     run = _Run(label or f"{name} ({_name(student)})", seed, replay_seed)
     inputs = list(edge_cases) + (list(cases) if not callable(cases) else [cases(run.rng) for _ in range(draws)])
-    expected = [reference(**case) for case in inputs]
-    kind = bool if all(isinstance(e, (bool, np.bool_)) for e in expected) else float
-    expected = [bool(e) if kind is bool else float(e) for e in expected]
+    expected = [reference(**{k: _copied(v) for k, v in case.items()}) for case in inputs]
+    kind = _kind(expected[0])
+    expected = [_as_kind(e, kind) for e in expected]
     outputs, first = [], None
     for case, want in zip(inputs, expected):
         got = _output(student, case, kind)
@@ -217,18 +242,28 @@ def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: i
     case, want, got = first
     what = f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in case.items()) + ")"
     note = why(case) if why else ""
-    if isinstance(got, _Failed) and got.returned is None:
-        run.call(student, what, **case)  # a stub or a crash: reported against its input, as always
-    elif isinstance(got, _Failed):
-        want = "a bool (True or False)" if kind is bool else "a number"
-        note = (note + "; " if note else "") + f"return {'a bool' if kind is bool else 'one number'}, " \
-                                               f"not {type(got.returned).__name__}"
-        got = repr(got.returned)
+    known = None
     for hint, wrong in (mistakes or {}).items():
-        theirs = [_output(wrong, case, kind) for case in inputs]
-        if all(_same(a, b, 1e-7, 1e-9) for a, b in zip(outputs, theirs)):
-            note = (note + "; " if note else "") + f"known mistake: {hint}"
+        theirs = [_output(wrong, c, kind) for c in inputs]
+        tolerance = (rel_tol, abs_tol) if kind is np.ndarray else (1e-7, 1e-9)
+        if all(_same(a, b, *tolerance) for a, b in zip(outputs, theirs)):
+            known = hint
             break
+    if isinstance(got, _Failed) and got.returned is None:
+        if known is None or got.text.startswith("NotImplementedError"):
+            run.call(student, what, **case)  # a stub or a crash: reported against its input, as always
+        raise AssertionError(f"✗ {run.label}: {what} raised {got.text}\n  known mistake: {known}{run._where()}")
+    elif isinstance(got, _Failed):
+        what_kind = {bool: "a bool (True or False)", float: "one number", np.ndarray: "an array or a tensor"}[kind]
+        want, got = what_kind, repr(got.returned)
+        note = (note + "; " if note else "") + f"return {what_kind}, not {type(first[2].returned).__name__}"
+    elif kind is np.ndarray:
+        bad = ~np.isclose(got, want, rtol=rel_tol, atol=abs_tol, equal_nan=True) if got.shape == want.shape else None
+        where = f" (first differing entry at {tuple(int(i) for i in np.argwhere(bad)[0])})" \
+            if bad is not None and bad.any() else f" (shape {got.shape}, expected {want.shape})"
+        want, got = _short(want, 12), _short(got, 12) + where
+    if known is not None:
+        note = (note + "; " if note else "") + f"known mistake: {known}"
     run.fail(what, want, got, why=note)
 
 
@@ -939,4 +974,210 @@ MISTAKES["check_silent_bug"] = {
         {"deploy": _copy_with_grad},
     "assigning to the loop variable (d = o.clone()) changes nothing: copy into the tensor, d.copy_(o)":
         {"deploy": _rebind_loop_variable},
+}
+
+
+# --- ex06: the C51 projection (Bellemare et al. 2017; App. B.1's distributional Rainbow) ----------------
+
+def _projection_cases(rng: np.random.Generator):
+    atoms = int(rng.choice([5, 11, 51]))
+    v_min, v_max = [(-10.0, 10.0), (-1.0, 3.0), (0.0, 5.0)][int(rng.integers(3))]
+    batch = int(rng.integers(1, 33))
+    logits = torch.as_tensor(rng.normal(0, 2, (batch, atoms)), dtype=torch.float32)
+    width = v_max - v_min
+    returns = torch.as_tensor(rng.uniform(v_min - 0.5 * width, v_max + 0.5 * width, batch), dtype=torch.float32)
+    discounts = torch.as_tensor(rng.choice([0.0, 0.99 ** 3, 0.99, float(rng.random())], batch), dtype=torch.float32)
+    return {"next_probs": logits.softmax(-1), "returns": returns, "discounts": discounts,
+            "support": torch.linspace(v_min, v_max, atoms)}
+
+
+def _projection_edges():
+    support = torch.linspace(-10.0, 10.0, 51)
+    uniform = torch.full((1, 51), 1 / 51)
+    peaked = torch.zeros(2, 51)
+    peaked[:, 25] = 1.0
+    return [
+        {"next_probs": uniform, "returns": torch.tensor([2.0]), "discounts": torch.tensor([0.0]),
+         "support": support},                                      # terminal, G exactly on an atom: l == u
+        {"next_probs": peaked, "returns": torch.tensor([0.3, -0.3]), "discounts": torch.tensor([0.99, 0.99]),
+         "support": support},                                      # between two atoms
+        {"next_probs": uniform, "returns": torch.tensor([25.0]), "discounts": torch.tensor([0.99]),
+         "support": support},                                      # beyond v_max: clamped
+        {"next_probs": uniform, "returns": torch.tensor([-25.0]), "discounts": torch.tensor([0.5]),
+         "support": support},                                      # beyond v_min
+    ]
+
+
+def check_c51_projection(project, cases: int = 50, seed=None) -> None:
+    """`project(next_probs, returns, discounts, support)` -> (B, atoms): the target distribution of C51.
+
+    The atoms T z_j = G + discount z_j, clamped to [v_min, v_max], split their probability between the two
+    neighbouring support points in proportion to closeness; an atom that lands exactly on a support point
+    gives it all of its mass. Compared within 1e-5 with `agents.rainbow.project_distribution`.
+    """
+    from .agents.rainbow import project_distribution
+    compare(project, project_distribution, _projection_cases, edge_cases=_projection_edges(), draws=cases,
+            mistakes=C51_MISTAKES, name="project", label="C51 projection (project)", seed=seed,
+            rel_tol=1e-5, abs_tol=1e-6)
+
+
+def _c51_with(*, clamp=True, exact=True, swapped=False, discounted=True, scaled=True, accumulate=True,
+              nearest=False):
+    """A wrong C51 projection for the catalogue: Alg. 1 of Bellemare et al. with one piece changed."""
+    def wrong(next_probs, returns, discounts, support):
+        atoms = support.numel()
+        v_min, v_max = float(support[0]), float(support[-1])
+        dz = (v_max - v_min) / (atoms - 1)
+        tz = returns[:, None] + (discounts[:, None] if discounted else 1.0) * support[None, :]
+        if clamp:
+            tz = tz.clamp(v_min, v_max)
+        b = (tz - v_min) / (dz if scaled else 1.0)
+        b = b.clamp(0, atoms - 1) if clamp else b
+        lower, upper = (b.round(), b.round()) if nearest else (b.floor(), b.ceil())
+        w_lower = (upper - b) + ((lower == upper).to(b.dtype) if exact else 0)
+        w_upper = b - lower
+        if swapped:
+            w_lower, w_upper = w_upper + ((lower == upper).to(b.dtype) if exact else 0), upper - b
+        offset = (torch.arange(len(b)) * atoms)[:, None]
+        target = torch.zeros(len(b) * atoms)
+        for index, weight in ((lower, w_lower), (upper, w_upper)):
+            flat_index, flat_mass = (index.long() + offset).flatten(), (next_probs * weight).flatten()
+            if accumulate:
+                target.index_add_(0, flat_index, flat_mass)
+            else:
+                target[flat_index] = flat_mass
+        return target.view(len(b), atoms)
+    return wrong
+
+
+C51_MISTAKES = {
+    "clamp T z = G + discount z to [v_min, v_max] first: atoms beyond the support belong on its end points":
+        _c51_with(clamp=False),
+    "when T z lands exactly on a support point, l == u and both weights (u - b, b - l) are 0: give that point "
+    "the whole mass": _c51_with(exact=False),
+    "the nearer support point gets more of the mass: l gets (u - b) and u gets (b - l), not the other way round":
+        _c51_with(swapped=True),
+    "T z = G + discount z: scale the support by the discount (gamma^n, or 0 at a terminal state)":
+        _c51_with(discounted=False),
+    "b = (T z - v_min) / delta_z is a position counted in atoms: divide by the spacing delta_z":
+        _c51_with(scaled=False),
+    "several atoms can land between the same two support points: accumulate their mass (index_add_), do not "
+    "overwrite it": _c51_with(accumulate=False),
+    "split each atom's mass between its two neighbours in proportion to closeness, not all to the nearest one":
+        _c51_with(nearest=True),
+}
+
+
+# --- ex07: the tanh-Gaussian log-probability of SAC (App. B's SAC; Haarnoja et al. 2018, App. C) --------
+
+def _log_prob_cases(rng: np.random.Generator):
+    batch, dim = int(rng.integers(1, 17)), int(rng.integers(1, 7))
+    mean = rng.normal(0, 1.5, (batch, dim))
+    log_std = rng.uniform(-5, 2, (batch, dim))
+    u = mean + np.exp(log_std) * rng.standard_normal((batch, dim))
+    if rng.random() < 0.3:  # saturated tanh: |u| far beyond where tanh(u) rounds to +-1 in float32
+        u[0, 0] = float(rng.choice([-1, 1])) * float(rng.uniform(10, 20))
+    return {k: torch.as_tensor(v, dtype=torch.float32) for k, v in (("u", u), ("mean", mean), ("log_std", log_std))}
+
+
+def check_tanh_log_prob(log_prob, cases: int = 50, seed=None) -> None:
+    """`log_prob(u, mean, log_std)` -> (B,): log pi(tanh(u)) for u ~ N(mean, exp(log_std)^2), summed over dims.
+
+    Inputs are float32 tensors (B, d). Compared within 1e-4 with `agents.sac.tanh_gaussian_log_prob`,
+    finite for every u (the cases include |u| up to 20, where tanh(u) is +-1 in float32).
+    """
+    from .agents.sac import tanh_gaussian_log_prob
+    edge = [{"u": torch.zeros(1, 1), "mean": torch.zeros(1, 1), "log_std": torch.zeros(1, 1)},
+            {"u": torch.tensor([[0.5, -1.0]]), "mean": torch.tensor([[0.0, 0.3]]), "log_std": torch.tensor([[-1.0, 0.5]])},
+            {"u": torch.tensor([[12.0]]), "mean": torch.tensor([[11.0]]), "log_std": torch.tensor([[0.0]])}]
+    compare(lambda u, mean, log_std: log_prob(u, mean, log_std),
+            lambda u, mean, log_std: tanh_gaussian_log_prob(u, mean, log_std), _log_prob_cases, edge_cases=edge,
+            draws=cases, mistakes=LOG_PROB_MISTAKES, name="log_prob", label=f"tanh-Gaussian log pi ({_name(log_prob)})",
+            seed=seed, rel_tol=1e-4, abs_tol=1e-4)
+
+
+def _log_prob_with(*, correction=-1.0, stable=True, eps=0.0, summed=True, std_for_log_std=False, constant=True,
+                   at_tanh=False):
+    """A wrong tanh-Gaussian log-probability for the catalogue."""
+    def wrong(u, mean, log_std):
+        x = torch.tanh(u) if at_tanh else u
+        std = log_std if std_for_log_std else torch.exp(log_std)
+        gaussian = -0.5 * ((x - mean) / std) ** 2 - (torch.log(std) if std_for_log_std else log_std)
+        gaussian = gaussian - (0.5 * math.log(2 * math.pi) if constant else 0.0)
+        if stable and not eps:
+            log_det = 2.0 * (math.log(2.0) - u - torch.nn.functional.softplus(-2.0 * u))
+        else:
+            log_det = torch.log(1 - torch.tanh(u) ** 2 + eps)
+        out = gaussian + correction * log_det
+        return out.sum(-1) if summed else out
+    return wrong
+
+
+LOG_PROB_MISTAKES = {
+    "a = tanh(u) changes the density: subtract log(1 - tanh(u)^2) per dimension (the change of variables)":
+        _log_prob_with(correction=0.0),
+    "the change of variables subtracts log |da/du| = log(1 - tanh(u)^2); adding it has the wrong sign":
+        _log_prob_with(correction=+1.0),
+    "log(1 - tanh(u)^2) is -inf once tanh(u) rounds to +-1 (|u| above about 9 in float32): use the exact "
+    "2 (log 2 - u - softplus(-2u))": _log_prob_with(stable=False),
+    "log(1 - tanh(u)^2 + eps) is biased by eps and caps the correction for large |u|: use the exact softplus form":
+        _log_prob_with(stable=False, eps=1e-6),
+    "log pi of a d-dimensional action is the sum over its dimensions: return one number per sample (sum(-1))":
+        _log_prob_with(summed=False),
+    "log_std is log sigma: sigma = exp(log_std), and the density's -log sigma term is -log_std":
+        _log_prob_with(std_for_log_std=True),
+    "the Gaussian log-density has the constant -0.5 log(2 pi) in each dimension": _log_prob_with(constant=False),
+    "the Gaussian is over u, before the tanh: evaluate N(u; mean, sigma^2), then correct for the tanh":
+        _log_prob_with(at_tanh=True),
+}
+
+
+# --- ex08: KL of two diagonal Gaussians, the policy criterion's delta for SAC (Sec. 4.2; protocol §2) -----
+
+def _kl_cases(rng: np.random.Generator):
+    shape = (int(rng.integers(1, 33)), int(rng.integers(1, 7)))
+    mean_p = rng.normal(0, 1, shape)
+    mean_q = mean_p + rng.normal(0, float(rng.choice([0.01, 0.3, 2.0])), shape)
+    log_std_p = rng.uniform(-3, 1, shape)
+    log_std_q = log_std_p + rng.normal(0, float(rng.choice([0.01, 0.5])), shape)
+    return {k: torch.as_tensor(v, dtype=torch.float32) for k, v in
+            (("mean_p", mean_p), ("log_std_p", log_std_p), ("mean_q", mean_q), ("log_std_q", log_std_q))}
+
+
+def check_gaussian_kl(kl, cases: int = 50, seed=None) -> None:
+    """`kl(mean_p, log_std_p, mean_q, log_std_q)` -> KL(N_p || N_q) per dimension, the shape of its inputs.
+
+    Compared within 1e-5 with `criteria.functional.gaussian_kl` (the policy criterion averages it).
+    """
+    z = torch.zeros(1, 1)
+    edge = [{"mean_p": z, "log_std_p": z, "mean_q": z, "log_std_q": z},                       # equal: 0
+            {"mean_p": torch.tensor([[1.0]]), "log_std_p": z, "mean_q": z, "log_std_q": z},     # mean shift: 1/2
+            {"mean_p": z, "log_std_p": torch.tensor([[0.5]]), "mean_q": z, "log_std_q": z},     # p wider than q
+            {"mean_p": z, "log_std_p": z, "mean_q": z, "log_std_q": torch.tensor([[0.5]])}]     # q wider than p
+    from .criteria.functional import gaussian_kl
+    compare(kl, gaussian_kl, _kl_cases, edge_cases=edge, draws=cases, mistakes=KL_MISTAKES, name="kl",
+            label=f"KL of diagonal Gaussians ({_name(kl)})", seed=seed, rel_tol=1e-5, abs_tol=1e-5)
+
+
+def _kl_with(*, reverse=False, std_ratio=False, half=True, log_sign=1.0, mean_scaled=True, summed=False):
+    def wrong(mean_p, log_std_p, mean_q, log_std_q):
+        if reverse:
+            mean_p, log_std_p, mean_q, log_std_q = mean_q, log_std_q, mean_p, log_std_p
+        power = 1 if std_ratio else 2
+        var_p, var_q = torch.exp(power * log_std_p), torch.exp(power * log_std_q)
+        shift = (mean_p - mean_q) ** 2 / ((2 * var_q) if mean_scaled else 2.0)
+        out = log_sign * (log_std_q - log_std_p) + var_p / (2 * var_q) + shift - (0.5 if half else 0.0)
+        return out.sum(-1) if summed else out
+    return wrong
+
+
+KL_MISTAKES = {
+    "the KL is not symmetric: KL(p || q) has p's variance over q's (var_p / var_q), not the reverse":
+        _kl_with(reverse=True),
+    "the ratio uses variances, sigma^2 = exp(2 log_std), not standard deviations": _kl_with(std_ratio=True),
+    "the KL of two equal Gaussians is 0: each dimension ends with - 1/2": _kl_with(half=False),
+    "the log term is log(sigma_q / sigma_p) = log_std_q - log_std_p, not its negative": _kl_with(log_sign=-1.0),
+    "the mean difference counts in q's variance: (mean_p - mean_q)^2 / (2 sigma_q^2)": _kl_with(mean_scaled=False),
+    "return the KL per dimension, the shape of the inputs: the policy criterion averages it itself":
+        _kl_with(summed=True),
 }

@@ -13,6 +13,9 @@ PURE = {  # check -> (catalogue, the parameter it takes)
     checks.check_fix: (checks.FIX_MISTAKES, "should_switch"),
     checks.check_feature_criterion: (checks.FEATURE_SWITCH_MISTAKES, "feature_switch"),
     checks.check_rsi: (checks.RSI_MISTAKES, "rsi"),
+    checks.check_c51_projection: (checks.C51_MISTAKES, "project"),
+    checks.check_tanh_log_prob: (checks.LOG_PROB_MISTAKES, "log_prob"),
+    checks.check_gaussian_kl: (checks.KL_MISTAKES, "kl"),
 }
 STATEFUL = {name: getattr(checks, name) for name in checks.MISTAKES}
 
@@ -36,7 +39,9 @@ def test_every_exercise_has_at_least_six_catalogued_mistakes():
                     + len(checks.MISTAKES["check_feature_similarity"]),
                     "ex02": len(checks.RSI_MISTAKES),
                     "ex03": len(checks.TRIGGER_MISTAKES) + len(checks.MISTAKES["check_visitation"]),
-                    "ex04": len(checks.MISTAKES["check_info"]), "ex05": len(checks.MISTAKES["check_silent_bug"])}
+                    "ex04": len(checks.MISTAKES["check_info"]), "ex05": len(checks.MISTAKES["check_silent_bug"]),
+                    "ex06": len(checks.C51_MISTAKES), "ex07": len(checks.LOG_PROB_MISTAKES),
+                    "ex08": len(checks.KL_MISTAKES)}
     assert all(n >= 6 for n in per_exercise.values()), per_exercise
     hints = [hint for _, _, hint in CASES]
     assert len(hints) == len(set(hints)), "two mistakes share a hint"
@@ -81,7 +86,13 @@ def test_correct_answers_pass_every_check(capsys):
     checks.check_visitation(phi=checks._signs, is_switch_count=lambda n: n >= 1 and n & (n - 1) == 0,
                             counter=_Counter, seed=0)
     checks.check_silent_bug(_deploy, seed=0)
-    assert capsys.readouterr().out.count("✓") == 8
+    from lsrl_lab.agents.rainbow import project_distribution
+    from lsrl_lab.agents.sac import tanh_gaussian_log_prob
+    from lsrl_lab.criteria.functional import gaussian_kl
+    checks.check_c51_projection(project_distribution, seed=0)
+    checks.check_tanh_log_prob(tanh_gaussian_log_prob, seed=0)
+    checks.check_gaussian_kl(gaussian_kl, seed=0)
+    assert capsys.readouterr().out.count("✓") == 11
 
 
 def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
