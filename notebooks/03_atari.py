@@ -918,6 +918,9 @@ print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loa
 #
 # ## Exercises
 #
+# 0. **The C51 projection** (`exercises/ex06_c51_projection`): write the projection of the shifted target
+#    distribution onto the support that every Rainbow update of this lesson makes, check it against the
+#    library's (the check names each classic mistake), then train with it and get the same run bit for bit.
 # 1. **Flicker.** Repeat section 1.2 on `atari:SpaceInvaders` and `atari:MsPacman`: step until the
 #    two frames of the max differ, and count the lit pixels of each. For each game, what would an
 #    agent that saw only every 4th frame (no max) fail to see?

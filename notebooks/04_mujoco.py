@@ -807,6 +807,9 @@ print("example run folder name:", lsrl_lab.runs.run_name(results[0].config))
 #
 # ## Exercises
 #
+# 0. **SAC's pieces by hand**: `exercises/ex07_tanh_log_prob` (log π of a tanh-squashed Gaussian, exact
+#    for every u, plugged into a real SAC run) and `exercises/ex08_gaussian_kl` (the KL of two diagonal
+#    Gaussians that the policy criterion thresholds, plugged into a real policy-criterion run).
 # 1. **The KL by hand.** Extend section 2.3's check to two dimensions with different spreads, and show
 #    that `criteria.policy.policy_difference` is the mean, not the sum, over dimensions. What σ_p would make a
 #    mean-of-dimensions threshold of 1.5 equivalent on Humanoid (17 dimensions) if δ were a sum
