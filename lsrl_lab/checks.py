@@ -46,7 +46,7 @@ from .metrics import rsi as _ref_rsi
 
 __all__ = ["compare", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
            "check_visitation", "check_info", "check_silent_bug", "check_c51_projection", "check_tanh_log_prob",
-           "check_gaussian_kl", "MISTAKES"]
+           "check_gaussian_kl", "check_exact_values", "check_td_targets", "MISTAKES"]
 
 
 # --- shared machinery -------------------------------------------------------------------------------
@@ -1180,4 +1180,110 @@ KL_MISTAKES = {
     "the mean difference counts in q's variance: (mean_p - mean_q)^2 / (2 sigma_q^2)": _kl_with(mean_scaled=False),
     "return the KL per dimension, the shape of the inputs: the policy criterion averages it itself":
         _kl_with(summed=True),
+}
+
+
+# --- ex09: the truncation hunt (a time limit is not a terminal state; Sec. 5.1's episode caps) -------------
+
+def _chain_cases(rng: np.random.Generator):
+    n = int(rng.integers(2, 9))
+    P = rng.random((n, n)) * (rng.random((n, n)) < 0.6)
+    P[np.arange(n), rng.integers(0, n, n)] += 0.1                # every row has somewhere to go
+    P /= P.sum(1, keepdims=True)
+    terminal = rng.random(n) < 0.3
+    return {"P": P, "rewards": rng.normal(0, 1, n), "terminal": terminal, "gamma": float(rng.choice([0.5, 0.9, 0.99]))}
+
+
+def _exact_values(P, rewards, terminal, gamma):
+    P, rewards, terminal = np.asarray(P, float), np.asarray(rewards, float), np.asarray(terminal, bool)
+    live = np.where(terminal[:, None], 0.0, P)
+    return np.linalg.solve(np.eye(len(rewards)) - gamma * live, np.where(terminal, 0.0, rewards))
+
+
+def check_exact_values(exact_values, cases: int = 50, seed=None) -> None:
+    """`exact_values(P, rewards, terminal, gamma)` -> V with V(s) = r(s) + gamma sum_s' P(s, s') V(s') and V = 0 at
+    terminal states (the episode is over there): the measuring device of the truncation hunt."""
+    P = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
+    edge = [{"P": P, "rewards": np.array([1.0, 1.0, 1.0]), "terminal": np.array([False, False, True]), "gamma": 0.9},
+            {"P": np.array([[1.0]]), "rewards": np.array([1.0]), "terminal": np.array([False]), "gamma": 0.5}]
+    compare(exact_values, _exact_values, _chain_cases, edge_cases=edge, draws=cases, mistakes=EXACT_VALUE_MISTAKES,
+            name="exact_values", label=f"exact values ({_name(exact_values)})", seed=seed, rel_tol=1e-6, abs_tol=1e-8)
+
+
+def _sweeps(P, rewards, terminal, gamma, sweeps=10):
+    live, r = np.where(np.asarray(terminal)[:, None], 0.0, P), np.where(terminal, 0.0, rewards)
+    v = np.zeros(len(rewards))
+    for _ in range(sweeps):
+        v = r + gamma * live @ v
+    return v
+
+
+EXACT_VALUE_MISTAKES = {
+    "a terminal state has value 0, the episode is over there: zero its row of P and its reward":
+        lambda P, rewards, terminal, gamma: np.linalg.solve(np.eye(len(rewards)) - gamma * np.asarray(P), rewards),
+    "P[s, s'] is the probability of going from s to s': V = r + gamma P V uses P itself, not P.T":
+        lambda P, rewards, terminal, gamma: _exact_values(np.asarray(P).T, rewards, terminal, gamma),
+    "V = r + gamma P V means (I - gamma P) V = r: the sign is minus":
+        lambda P, rewards, terminal, gamma: _exact_values(P, rewards, terminal, -gamma),
+    "10 Bellman sweeps give the 10-step value: solve the linear system, or iterate until it converges":
+        _sweeps,
+    "only the future is discounted: r + gamma P V, not gamma (r + P V)":
+        lambda P, rewards, terminal, gamma: _exact_values(P, gamma * np.asarray(rewards, float), terminal, gamma),
+    "V(s) starts with the reward of the step taken from s: r + gamma P V, not gamma P V alone":
+        lambda P, rewards, terminal, gamma: _exact_values(P, rewards, terminal, gamma)
+        - np.where(terminal, 0.0, rewards),
+}
+
+
+def _td_cases(rng: np.random.Generator):
+    n, batch = int(rng.integers(3, 10)), int(rng.integers(1, 65))
+    next_states = rng.integers(0, n, batch)
+    ended = rng.random(batch) < 0.4
+    terminated = ended & (rng.random(batch) < 0.5)
+    truncated = ended & ~terminated
+    final_states = np.where(ended, rng.integers(0, n, batch), next_states)  # the real last state of an episode
+    next_states = np.where(ended, 0, next_states)                          # after an auto-reset: the start state
+    return {"rewards": rng.normal(0, 1, batch), "next_states": next_states, "final_states": final_states,
+            "terminated": terminated, "truncated": truncated, "values": rng.normal(5, 2, n),
+            "gamma": float(rng.choice([0.9, 0.99]))}
+
+
+def _td_reference(rewards, next_states, final_states, terminated, truncated, values, gamma):
+    return np.asarray(rewards, float) + gamma * np.asarray(values)[final_states] * (1.0 - np.asarray(terminated, float))
+
+
+def check_td_targets(td_targets, cases: int = 50, seed=None) -> None:
+    """`td_targets(rewards, next_states, final_states, terminated, truncated, values, gamma)` -> the one-step TD
+    targets: bootstrap from the real last state of the transition (final_states, which differs from
+    next_states after an auto-reset), everywhere except where the episode terminated."""
+    compare(td_targets, _td_reference, _td_cases, draws=cases, mistakes=TD_TARGET_MISTAKES, name="td_targets",
+            label=f"TD targets ({_name(td_targets)})", seed=seed, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def _targets_with(*, stop=("terminated", "truncated"), source="final_states", mask_reward=False, discount_reward=False):
+    def wrong(rewards, next_states, final_states, terminated, truncated, values, gamma):
+        flags = {"terminated": np.asarray(terminated, bool), "truncated": np.asarray(truncated, bool)}
+        ended = np.zeros(len(rewards), bool)
+        for name in stop:
+            ended |= flags[name]
+        states = final_states if source == "final_states" else next_states
+        keep = 1.0 - ended
+        future = gamma * np.asarray(values)[states] * keep
+        reward = np.asarray(rewards, float) * (keep if mask_reward else 1.0)
+        return gamma * reward + future if discount_reward else reward + future
+    return wrong
+
+
+TD_TARGET_MISTAKES = {
+    "not fixed: a time limit is not a terminal state, so a truncated step still has a future; stop bootstrapping "
+    "only where terminated": _targets_with(source="next_states"),
+    "partial fix: you bootstrap at truncation, but from next_states, which after the auto-reset is the next "
+    "episode's first state; bootstrap from final_states": _targets_with(stop=("terminated",), source="next_states"),
+    "over-fixed: a terminated step has no future, keep the (1 - terminated) mask": _targets_with(stop=()),
+    "the flags are swapped: termination ends the return, truncation does not; mask with terminated":
+        _targets_with(stop=("truncated",)),
+    "the reward of the last step still counts: mask only the bootstrap term, not r":
+        _targets_with(stop=("terminated",), mask_reward=True),
+    "the reward of this step is not discounted: r + gamma V(s'), not gamma (r + V(s'))":
+        _targets_with(stop=("terminated",), discount_reward=True),
 }
