@@ -46,7 +46,7 @@ from .metrics import rsi as _ref_rsi
 
 __all__ = ["compare", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
            "check_visitation", "check_info", "check_silent_bug", "check_c51_projection", "check_tanh_log_prob",
-           "check_gaussian_kl", "check_exact_values", "check_td_targets", "MISTAKES"]
+           "check_gaussian_kl", "check_exact_values", "check_td_targets", "check_change_detector", "MISTAKES"]
 
 
 # --- shared machinery -------------------------------------------------------------------------------
@@ -706,7 +706,7 @@ def check_info(info_class, cases: int = 20, seed=None) -> None:
 
 def _tiny_nets(rng: np.random.Generator, cases: int):
     """Pairs of small, differently initialised networks (torch's global RNG is left untouched)."""
-    kinds = ["mlp", "layernorm", "dueling-like"]
+    kinds = ["mlp", "layernorm", "dueling-like", "batchnorm"]
     for i in range(cases):
         kind = kinds[i % len(kinds)]
         d_in, hidden, d_out = int(rng.integers(2, 9)), int(rng.integers(4, 17)), int(rng.integers(1, 6))
@@ -719,6 +719,9 @@ def _tiny_nets(rng: np.random.Generator, cases: int):
                 elif kind == "layernorm":
                     net = nn.Sequential(nn.Linear(d_in, hidden), nn.LayerNorm(hidden), nn.ReLU(),
                                         nn.Linear(hidden, d_out))
+                elif kind == "batchnorm":  # buffers (running statistics) as well as parameters
+                    net = nn.Sequential(nn.Linear(d_in, hidden), nn.BatchNorm1d(hidden), nn.ReLU(),
+                                        nn.Linear(hidden, d_out))
                 else:
                     net = nn.Sequential(nn.Linear(d_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
                                         nn.ReLU(), nn.Linear(hidden, d_out))
@@ -726,6 +729,8 @@ def _tiny_nets(rng: np.random.Generator, cases: int):
                     for p in net.parameters():
                         p.add_(0.1 * torch.randn_like(p))
                 nets.append(net)
+            with torch.no_grad():  # the online net has trained a little: its running statistics moved
+                nets[1](torch.randn(32, d_in) * 2 + 1)
         yield f"{kind} {d_in}-{hidden}-{d_out}", d_in, nets[1], nets[0]
 
 
@@ -771,11 +776,17 @@ def check_silent_bug(deploy, cases: int = 6, seed=None) -> None:
                          why="deploy copies from online into deployed, not the other way round")
             mismatched = _differences(got, _snapshot(online))
             if mismatched:
-                run.fail(what, "deployed parameters equal to online's", f"they differ in {mismatched}",
-                         why="theta_dep <- theta_onl must copy every parameter")
-            with torch.no_grad():
-                if not torch.allclose(got(x), online(x)):
-                    run.fail(what, "the deployed network to compute what online computes", "different outputs")
+                buffers = {name for name, _ in got.named_buffers()}
+                run.fail(what, "deployed parameters and buffers equal to online's", f"they differ in {mismatched}",
+                         why="partial fix: the parameters are copied, but not the buffers (BatchNorm's running "
+                             "statistics are part of theta too)" if set(mismatched) <= buffers else
+                         "theta_dep <- theta_onl must copy every parameter and buffer")
+            with torch.no_grad():  # in eval mode, so that the forward pass moves no running statistics
+                got.eval(), online.eval()
+                same = torch.allclose(got(x), online(x))
+                got.train(), online.train()
+            if not same:
+                run.fail(what, "the deployed network to compute what online computes", "different outputs")
             deployed, deployed_after = got, _snapshot(got)
 
             # The online net keeps learning: one SGD step, in place, as any optimiser does.
@@ -1287,3 +1298,70 @@ TD_TARGET_MISTAKES = {
     "the reward of this step is not discounted: r + gamma V(s'), not gamma (r + V(s'))":
         _targets_with(stop=("terminated",), discount_reward=True),
 }
+
+
+# --- ex05's measurement: did the deployed network change? (Eq. 1 counts the steps at which pi_dep changed) --
+
+def check_change_detector(snapshot, changed, cases: int = 8, seed=None) -> None:
+    """`snapshot(net)` records a network's whole state; `changed(before, net)` says whether net differs from it.
+
+    Tried on tiny networks: after nothing; after rebinding a parameter to an equal copy (no change); after
+    in-place updates of the first layer, of the last bias and a tiny one (1e-6); and, for BatchNorm, after a
+    training-mode forward pass, which moves only the running statistics (buffers).
+    """
+    run = _Run(f"change detector ({_name(snapshot)}, {_name(changed)})", seed)
+    for desc, d_in, net, _ in _tiny_nets(run.rng, cases):
+        params = list(net.parameters())
+        steps = [("nothing done", False, lambda: None),
+                 ("a parameter rebound to an equal copy (p.data = p.data.clone())", False,
+                  lambda: setattr(params[0], "data", params[0].data.clone())),
+                 ("the first layer's weights += 1, in place", True, lambda: params[0].add_(1.0)),
+                 ("the last layer's bias += 1, in place", True, lambda: params[-1].add_(1.0)),
+                 ("the first layer's weights += 1e-6, in place (a small update)", True, lambda: params[0].add_(1e-6))]
+        if any(True for _ in net.buffers()):
+            steps.append(("a training-mode forward pass (it moves BatchNorm's running statistics only)", True,
+                          lambda: net(torch.randn(16, d_in) * 3)))
+        for what, expected, act in steps:
+            what = f"{what}, on a {desc} network"
+            before = run.call(snapshot, f"snapshot(net) before: {what}", net)
+            with torch.no_grad():
+                act()
+            got = _as_bool(run, what, run.call(changed, f"changed(before, net) after: {what}", before, net))
+            if got != expected:
+                run.fail(f"changed(before, net) after: {what}", expected, got)
+            run.cases += 1
+    run.passed()
+
+
+check_change_detector = _catalogued(check_change_detector)
+
+MISTAKES["check_change_detector"] = {
+    "a snapshot must copy the values (clone): a reference sees every later in-place change too":
+        {"snapshot": lambda net: dict(net.state_dict()),
+         "changed": lambda before, net: any(not torch.equal(t, net.state_dict()[k]) for k, t in before.items())},
+    "compare values, not identities: an in-place update keeps the same tensor, and an equal copy is no change":
+        {"snapshot": lambda net: [t.data_ptr() for t in net.state_dict().values()],
+         "changed": lambda before, net: before != [t.data_ptr() for t in net.state_dict().values()]},
+    "compare every tensor of the network, not only the first layer's":
+        {"snapshot": lambda net: next(net.parameters()).detach().clone(),
+         "changed": lambda before, net: not torch.equal(before, next(net.parameters()))},
+    "an update can be tiny (a learning rate of 1e-4 times a small gradient): compare exactly (torch.equal), not "
+    "within a tolerance": {"snapshot": lambda net: {k: t.clone() for k, t in net.state_dict().items()},
+                           "changed": lambda before, net: any(not torch.allclose(t.float(), net.state_dict()[k].float(),
+                                                                                 atol=1e-4)
+                                                              for k, t in before.items())},
+    "the network's state includes its buffers (BatchNorm's running statistics): compare state_dict(), not only "
+    "parameters()": {"snapshot": lambda net: [p.detach().clone() for p in net.parameters()],
+                     "changed": lambda before, net: any(not torch.equal(a, b) for a, b in zip(before, net.parameters()))},
+}
+
+
+def _params_only(deployed, online):
+    with torch.no_grad():
+        for d, o in zip(deployed.parameters(), online.parameters()):
+            d.copy_(o)
+    return deployed
+
+
+MISTAKES["check_silent_bug"]["partial fix: the parameters are copied, but not the buffers (BatchNorm's running "
+                             "statistics are part of theta too): copy the whole state_dict"] = {"deploy": _params_only}

@@ -14,23 +14,20 @@
 # ---
 
 # %% [markdown]
-# # Exercise 5 — Find the silent bug
+# # Exercise 5 — A silent-bug hunt: a switching cost that looks right
 #
-# **From the paper:** Algorithm 1, line 7 (θ_dep ← θ_onl) and the switching cost of Eq. 1.
+# **From the paper:** Algorithm 1 (the deployed policy acts, the online one learns, a switch copies one
+# into the other) and Eq. 1, the switching cost: the number of env steps at which the deployed policy changed.
 # **Wall time:** about 15 s (two short GYMIC runs).
 #
 # **Objectives**
-# 1. See a low-switching-cost run that *reports* a tiny switching cost and is nonetheless wrong.
-# 2. Measure the switching cost the way Eq. 1 defines it: the number of steps at which the deployed
-#    policy actually changed.
-# 3. Find the bug in `buggy_deploy` and fix it.
+# 1. Build the measurement Eq. 1 asks for, instead of trusting the number a loop reports.
+# 2. Use it on a run whose logs look fine, and find what it exposes in code that runs without an error.
+# 3. Fix it completely: the check below tells a partial fix from a full one.
 #
-# Eq. 1 counts the env steps k at which π_dep changed. Algorithm 1 changes π_dep in exactly one
-# place, the switch θ_dep ← θ_onl, so a loop that counts its switches believes it measures Eq. 1.
-# It does only if the deployed network is a *copy*: if it shares memory with the online network,
-# every gradient step on the online net silently moves the deployed policy too. Nothing crashes, the
-# rewards look fine (better, even: the deployed policy is always fresh), and the cost curve is a lie.
-# This is the kind of bug Spinning Up's exercises are about: the code runs, the numbers are wrong.
+# The run below trains Rainbow on GYMIC under FIX_100 with a hand-written `deploy` (θ_dep ← θ_onl) in
+# place of the library's. It runs, its rewards are fine, and its switch log reports one switch per 100
+# env steps after the warm-up, as FIX_100 should. Is that its switching cost?
 
 # %% tags=["parameters"]
 import os
@@ -49,47 +46,86 @@ from lsrl_lab.runs import build_agent
 
 torch.set_num_threads(1)  # small networks: one thread is fastest
 
-# %% [markdown]
-# ## The deploy function under suspicion
-#
-# `deploy(deployed, online)` performs θ_dep ← θ_onl and returns the network that acts from now on.
-# It looks right. Read it carefully before running anything.
-
 # %%
-def buggy_deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
-    """theta_dep <- theta_onl (Alg. 1, line 7)."""
+def suspect_deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
+    """theta_dep <- theta_onl (Alg. 1, line 7); returns the network that acts from now on."""
     with torch.no_grad():
         for dep, onl in zip(deployed.parameters(), online.parameters()):
             dep.data = onl.data
     return deployed
 
 
+def run_with(deploy, watcher_factory=None, total_steps: int = TOTAL_STEPS):
+    """FIX_100 on GYMIC with the given deploy function; returns (switch log, the watcher or None)."""
+    config = make_config(env="gymic", criterion="fix", preset="smoke", n=100, learning_starts=200,
+                         total_steps=total_steps, eval_every=total_steps, eval_episodes=1)
+    env, eval_env = make_env(config.env), make_env(config.env)
+    agent = build_agent(config, env, "cpu")
+
+    def agent_deploy():
+        agent.deployed = deploy(agent.deployed, agent.online)
+
+    agent.deploy = agent_deploy  # the loop calls agent.deploy() at every switch
+    criterion = config.make_criterion()
+    watcher = watcher_factory(criterion, agent) if watcher_factory else None
+    out = loop.run(agent, watcher or criterion, env, eval_env, total_steps=total_steps, eval_every=total_steps,
+                   eval_episodes=1, seed=config.seed)
+    if watcher is not None:
+        watcher.look()  # a change at the very last step is seen only after the loop
+    return out.switches, watcher
+
+
+log, _ = run_with(suspect_deploy)
+print(f"the switch log: {log.cost} switches, at env steps {log.steps}")
+
 # %% [markdown]
-# ## Measuring Eq. 1 honestly
+# ## 1. The measurement
 #
-# The loop's switch log (`lsrl_lab/loop.py`) counts the deployments the criterion asked for. To see
-# what Eq. 1 counts, `ChangeWatcher` wraps the criterion and, at every env step, compares the
-# deployed parameters with those of the step before. It is a measuring device for this exercise,
-# not part of the library.
+# Eq. 1 does not count what the loop logs: it counts the env steps at which the deployed policy *changed*.
+# Write the two halves of a device that sees that: `snapshot(net)` records everything that makes up the
+# network's function now, and `changed(before, net)` says whether the network differs from that record.
+
+# %%
+def snapshot(net: nn.Module):
+    """A record of the network's whole state, unaffected by anything done to the network later."""
+    ### BEGIN SOLUTION
+    ### HINT: the state is more than the parameters, and a record must not move when the network does
+    return {name: tensor.detach().clone() for name, tensor in net.state_dict().items()}
+    ### END SOLUTION
+
+
+def changed(before, net: nn.Module) -> bool:
+    """Whether net's state differs from the record `before`, by however little."""
+    ### BEGIN SOLUTION
+    ### HINT: compare every tensor, exactly
+    now = net.state_dict()
+    return any(not torch.equal(tensor, now[name]) for name, tensor in before.items())
+    ### END SOLUTION
+
+
+# %%
+checks.check_change_detector(snapshot, changed)
+
+# %% [markdown]
+# The device, wrapped around the criterion: at every env step it compares the deployed network with the
+# step before (it looks past the criteria's read-only view at the network itself; it is a measuring
+# instrument for this exercise, not part of the library).
 
 # %%
 class ChangeWatcher(Criterion):
-    """Delegates to a criterion; counts the env steps at which the deployed parameters changed (Eq. 1)."""
+    """Delegates to a criterion; counts the env steps at which the deployed network changed (Eq. 1)."""
 
-    def __init__(self, inner: Criterion):
-        self.inner, self.changes, self.last = inner, 0, None
+    def __init__(self, inner: Criterion, agent):
+        self.inner, self.agent, self.changes, self.last = inner, agent, 0, None
 
-    def bind(self, agent, rng):
-        super().bind(agent, rng)
-        self.agent = agent  # a measuring device looks past the criteria's read-only view, at the network itself
-        self.inner.bind(agent, rng)
+    def bind(self, view, rng):
+        super().bind(view, rng)
+        self.inner.bind(view, rng)
 
     def look(self):
-        """Compare the deployed parameters with the last look; count a change."""
-        now = nn.utils.parameters_to_vector(self.agent.deployed.parameters()).detach().clone()
-        if self.last is not None and not torch.equal(now, self.last):
+        if self.last is not None and changed(self.last, self.agent.deployed):
             self.changes += 1
-        self.last = now
+        self.last = snapshot(self.agent.deployed)
 
     def decide(self, t):
         self.look()
@@ -99,44 +135,30 @@ class ChangeWatcher(Criterion):
         self.inner.on_switch(step)
 
 
-def short_run(deploy, total_steps: int = TOTAL_STEPS):
-    """FIX_100 on GYMIC with the given deploy function: (switches logged, deployed-policy changes)."""
-    config = make_config(env="gymic", criterion="fix", preset="smoke", n=100, learning_starts=200,
-                         total_steps=total_steps, eval_every=total_steps, eval_episodes=1)
-    env, eval_env = make_env(config.env), make_env(config.env)
-    agent = build_agent(config, env)
-
-    def agent_deploy():
-        agent.deployed = deploy(agent.deployed, agent.online)
-
-    agent.deploy = agent_deploy  # the loop calls agent.deploy() at every switch
-    watcher = ChangeWatcher(config.make_criterion())
-    out = loop.run(agent, watcher, env, eval_env, total_steps=total_steps, eval_every=total_steps,
-                   eval_episodes=1, seed=config.seed)
-    watcher.look()  # a switch at the very last step is seen only after the loop
-    return out.switches.cost, watcher.changes
-
-
-# %%
-logged, changed = short_run(buggy_deploy)
-print(f"buggy deploy: the switch log says {logged} switches; the deployed policy changed at {changed} steps")
+log, watcher = run_with(suspect_deploy, ChangeWatcher)
+print(f"the switch log: {log.cost} switches; the deployed network changed at {watcher.changes} env steps")
 
 # %% [markdown]
-# ## Your fix
+# ## 2. The hunt
 #
-# Find the line that makes the two networks share memory, and write a `deploy` that copies the
-# values instead: afterwards the deployed and online networks must compute the same thing, yet be
-# distinct tensors, so that training the online net leaves the deployed one alone until the next
-# switch. (`lsrl_lab/agents/rainbow.py` has the library's version; try without looking.)
+# If the two numbers differ, find out why before you change anything: when exactly does the deployed
+# network change (record the steps), what happens at those steps (the loop is in `lsrl_lab/loop.py`),
+# and what does `suspect_deploy` leave behind? `id`, `data_ptr()` and a look at both networks after a
+# switch will tell you.
+
+# %% [markdown]
+# ## 3. The fix
+#
+# Write `deploy` so that afterwards the deployed network computes exactly what the online one computes
+# and nothing done to the online network afterwards reaches it until the next switch. The check uses
+# networks with LayerNorm and BatchNorm too.
 
 # %%
 def deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
-    """theta_dep <- theta_onl as a copy: afterwards the two networks share no tensors."""
+    """theta_dep <- theta_onl, the whole state, as a copy."""
     ### BEGIN SOLUTION
-    ### HINT: start from buggy_deploy: which line leaves the two networks sharing memory?
-    with torch.no_grad():
-        for dep, onl in zip(deployed.parameters(), online.parameters()):
-            dep.copy_(onl)
+    ### HINT: copy values into the deployed network's own tensors, all of them
+    deployed.load_state_dict(online.state_dict())  # copies into deployed's tensors (parameters and buffers)
     return deployed
     ### END SOLUTION
 
@@ -145,8 +167,9 @@ def deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
 checks.check_silent_bug(deploy)
 
 # %%
-logged, changed = short_run(deploy)
-print(f"fixed deploy: the switch log says {logged} switches; the deployed policy changed at {changed} steps")
+log, watcher = run_with(deploy, ChangeWatcher)
+print(f"your deploy: the switch log says {log.cost} switches; the deployed network changed at "
+      f"{watcher.changes} env steps")
 
 # %% [markdown]
 # ## Try this

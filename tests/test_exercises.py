@@ -110,7 +110,7 @@ def test_untouched_exercise_fails_every_check(name, smoke):
 def test_silent_bug_check_catches_the_bug(smoke):
     namespace = runpy.run_path(str(ROOT / "solutions" / "ex05_silent_bug.py"), run_name="__main__")
     with pytest.raises(AssertionError, match="deployed changed"):
-        checks.check_silent_bug(namespace["buggy_deploy"])
+        checks.check_silent_bug(namespace["suspect_deploy"])
     with pytest.raises(AssertionError, match="distinct from online"):
         checks.check_silent_bug(lambda deployed, online: online)
 

@@ -16,6 +16,8 @@ PURE = {  # check -> (catalogue, the parameter it takes)
     checks.check_c51_projection: (checks.C51_MISTAKES, "project"),
     checks.check_tanh_log_prob: (checks.LOG_PROB_MISTAKES, "log_prob"),
     checks.check_gaussian_kl: (checks.KL_MISTAKES, "kl"),
+    checks.check_exact_values: (checks.EXACT_VALUE_MISTAKES, "exact_values"),
+    checks.check_td_targets: (checks.TD_TARGET_MISTAKES, "td_targets"),
 }
 STATEFUL = {name: getattr(checks, name) for name in checks.MISTAKES}
 
@@ -39,7 +41,9 @@ def test_every_exercise_has_at_least_six_catalogued_mistakes():
                     + len(checks.MISTAKES["check_feature_similarity"]),
                     "ex02": len(checks.RSI_MISTAKES),
                     "ex03": len(checks.TRIGGER_MISTAKES) + len(checks.MISTAKES["check_visitation"]),
-                    "ex04": len(checks.MISTAKES["check_info"]), "ex05": len(checks.MISTAKES["check_silent_bug"]),
+                    "ex04": len(checks.MISTAKES["check_info"]),
+                    "ex05": len(checks.MISTAKES["check_silent_bug"]) + len(checks.MISTAKES["check_change_detector"]),
+                    "ex09": len(checks.EXACT_VALUE_MISTAKES) + len(checks.TD_TARGET_MISTAKES),
                     "ex06": len(checks.C51_MISTAKES), "ex07": len(checks.LOG_PROB_MISTAKES),
                     "ex08": len(checks.KL_MISTAKES)}
     assert all(n >= 6 for n in per_exercise.values()), per_exercise
@@ -72,9 +76,7 @@ class _Counter:
 
 
 def _deploy(deployed, online):
-    with torch.no_grad():
-        for d, o in zip(deployed.parameters(), online.parameters()):
-            d.copy_(o)
+    deployed.load_state_dict(online.state_dict())
     return deployed
 
 
@@ -92,7 +94,12 @@ def test_correct_answers_pass_every_check(capsys):
     checks.check_c51_projection(project_distribution, seed=0)
     checks.check_tanh_log_prob(tanh_gaussian_log_prob, seed=0)
     checks.check_gaussian_kl(gaussian_kl, seed=0)
-    assert capsys.readouterr().out.count("✓") == 11
+    checks.check_exact_values(checks._exact_values, seed=0)
+    checks.check_td_targets(checks._td_reference, seed=0)
+    checks.check_change_detector(lambda net: {k: t.clone() for k, t in net.state_dict().items()},
+                                 lambda before, net: any(not torch.equal(t, net.state_dict()[k])
+                                                         for k, t in before.items()), seed=0)
+    assert capsys.readouterr().out.count("✓") == 14
 
 
 def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
