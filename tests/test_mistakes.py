@@ -18,6 +18,8 @@ PURE = {  # check -> (catalogue, the parameter it takes)
     checks.check_gaussian_kl: (checks.KL_MISTAKES, "kl"),
     checks.check_exact_values: (checks.EXACT_VALUE_MISTAKES, "exact_values"),
     checks.check_td_targets: (checks.TD_TARGET_MISTAKES, "td_targets"),
+    checks.check_frame_stacks: (checks.STACK_MISTAKES, "stack_frames"),
+    checks.check_leak_detector: (checks.LEAK_MISTAKES, "leaky_rows"),
 }
 STATEFUL = {name: getattr(checks, name) for name in checks.MISTAKES}
 
@@ -44,6 +46,7 @@ def test_every_exercise_has_at_least_six_catalogued_mistakes():
                     "ex04": len(checks.MISTAKES["check_info"]),
                     "ex05": len(checks.MISTAKES["check_silent_bug"]) + len(checks.MISTAKES["check_change_detector"]),
                     "ex09": len(checks.EXACT_VALUE_MISTAKES) + len(checks.TD_TARGET_MISTAKES),
+                    "ex10": len(checks.STACK_MISTAKES) + len(checks.LEAK_MISTAKES),
                     "ex06": len(checks.C51_MISTAKES), "ex07": len(checks.LOG_PROB_MISTAKES),
                     "ex08": len(checks.KL_MISTAKES)}
     assert all(n >= 6 for n in per_exercise.values()), per_exercise
@@ -99,7 +102,9 @@ def test_correct_answers_pass_every_check(capsys):
     checks.check_change_detector(lambda net: {k: t.clone() for k, t in net.state_dict().items()},
                                  lambda before, net: any(not torch.equal(t, net.state_dict()[k])
                                                          for k, t in before.items()), seed=0)
-    assert capsys.readouterr().out.count("✓") == 14
+    checks.check_frame_stacks(checks._reference_stacks, seed=0)
+    checks.check_leak_detector(checks._reference_leaks, seed=0)
+    assert capsys.readouterr().out.count("✓") == 16
 
 
 def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
