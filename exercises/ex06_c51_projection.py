@@ -94,12 +94,8 @@ print(f"total mass {float(moved.sum()):.6f} (a projection keeps it at 1)")
 # %%
 config = lsrl_lab.make_config("gymic", "feature", preset="smoke", seed=0)
 library_run = lsrl_lab.train(config, progress=False)
-original = rainbow.project_distribution
-rainbow.project_distribution = project
-try:
+with checks.plugged_in(rainbow, "project_distribution", project):
     your_run = lsrl_lab.train(config, progress=False)
-finally:
-    rainbow.project_distribution = original
 same = (library_run.switch_steps.tolist() == your_run.switch_steps.tolist()
         and (library_run.eval_curve == your_run.eval_curve).all())
 print(f"switches: library {library_run.switch_steps.tolist()}, yours {your_run.switch_steps.tolist()}")

@@ -27,6 +27,7 @@ carries a catalogue of known mistakes (see "known mistakes" below): a failure th
 
 from __future__ import annotations
 
+import contextlib
 import math
 from types import SimpleNamespace
 
@@ -44,7 +45,7 @@ from .criteria.visitation import Visitation
 from .hashing import SimHash
 from .metrics import rsi as _ref_rsi
 
-__all__ = ["compare", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
+__all__ = ["compare", "plugged_in", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
            "check_visitation", "check_info", "check_silent_bug", "check_c51_projection", "check_tanh_log_prob",
            "check_gaussian_kl", "check_exact_values", "check_td_targets", "check_change_detector",
            "check_frame_stacks", "check_leak_detector", "MISTAKES"]
@@ -129,6 +130,18 @@ def _as_float(run: _Run, what: str, got) -> float:
         return float(got)
     except (TypeError, ValueError):
         run.fail(what, "a float", repr(got), why=f"return one number, not {type(got).__name__}")
+
+
+@contextlib.contextmanager
+def plugged_in(module, name: str, function):
+    """Within the block, `module.name` is the student's `function` (e.g. a real training run that calls it);
+    the library's own is put back afterwards, whatever happens."""
+    original = getattr(module, name)
+    setattr(module, name, function)
+    try:
+        yield
+    finally:
+        setattr(module, name, original)
 
 
 # --- known mistakes ------------------------------------------------------------------------------------
@@ -280,7 +293,6 @@ def _message_core(message: str, names: list[str]) -> str:
 def _catalogued(check):
     """Wrap a stateful check: on a failure, replay its catalogued mistakes on the same seed and name the one
     that fails at the same case in the same way (where several do, further seeds decide between them)."""
-    import contextlib
     import functools
     import inspect
     import io

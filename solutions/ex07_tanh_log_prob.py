@@ -93,12 +93,8 @@ plt.show()
 config = lsrl_lab.make_config("mujoco:Hopper", "none", preset="smoke", seed=0,
                               **({"total_steps": 1_000} if LSRL_SMOKE else {}))
 library_run = lsrl_lab.train(config, progress=False)
-original = sac.tanh_gaussian_log_prob
-sac.tanh_gaussian_log_prob = log_prob
-try:
+with checks.plugged_in(sac, "tanh_gaussian_log_prob", log_prob):
     your_run = lsrl_lab.train(config, progress=False)
-finally:
-    sac.tanh_gaussian_log_prob = original
 gap = abs(library_run.eval_curve[:, 1] - your_run.eval_curve[:, 1]).max()
 print(f"evaluation returns: library {library_run.eval_curve[:, 1].round(2).tolist()}, "
       f"yours {your_run.eval_curve[:, 1].round(2).tolist()} (largest gap {gap:.3g})")

@@ -89,12 +89,8 @@ plt.show()
 config = lsrl_lab.make_config("mujoco:Hopper", "policy", preset="smoke", seed=0, sigma_p=0.05,
                               **({"total_steps": 1_250} if LSRL_SMOKE else {}))
 library_run = lsrl_lab.train(config, progress=False)
-original = policy.gaussian_kl
-policy.gaussian_kl = kl
-try:
+with checks.plugged_in(policy, "gaussian_kl", kl):
     your_run = lsrl_lab.train(config, progress=False)
-finally:
-    policy.gaussian_kl = original
 print(f"switches: library {library_run.switch_steps.tolist()}, yours {your_run.switch_steps.tolist()}")
 print(f"KL at each check, library: {library_run.trace[:5, 1].round(4).tolist()} ...")
 print(f"KL at each check, yours:   {your_run.trace[:5, 1].round(4).tolist()} ...")

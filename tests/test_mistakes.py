@@ -148,3 +148,13 @@ def test_compare_reports_a_stub_and_a_crash_as_before():
     with pytest.raises(AssertionError, match=r"f\(x=2.0\) raised ZeroDivisionError"):
         checks.compare(lambda x: 1 / (x - 2), lambda x: 1 / (x - 2) if x != 2 else 0.0, [{"x": 1.0}, {"x": 2.0}],
                        name="f")
+
+
+def test_plugged_in_puts_the_library_function_back_even_after_an_error():
+    from lsrl_lab.agents import rainbow
+    original = rainbow.project_distribution
+    with pytest.raises(ZeroDivisionError):
+        with checks.plugged_in(rainbow, "project_distribution", lambda *a: 1 / 0):
+            assert rainbow.project_distribution is not original
+            rainbow.project_distribution()
+    assert rainbow.project_distribution is original
