@@ -509,3 +509,6 @@ print(f"4. Final rewards span {min(r['reward'] for r in s_row.values()):+.2f} ..
 # 6. **Noise.** With the tour's `rollout`, estimate how many evaluation episodes it takes to tell the
 #    bedside rule from random with a standard error of 0.25. What does that say about the paper
 #    preset's 100-episode evaluations (the library's choice: the paper gives no count for GYMIC)?
+# 7. **Silent-bug hunts** (`exercises/ex09_truncation_hunt`, `exercises/ex10_frame_stack_hunt`): two bugs
+#    that GYMIC's short, capped episodes make visible — you get only the symptoms, and build the
+#    measurement that finds each one.
