@@ -100,7 +100,8 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     """
     require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
     require(executor in ("local", "ray"), f"unknown executor {executor!r} (choose local or ray)")
-    require(executor == "ray" or ray_address is None, "--ray-address needs --executor ray (add --executor ray, or drop --ray-address)")
+    require(executor == "ray" or ray_address is None,
+            "--ray-address needs --executor ray (add --executor ray, or drop --ray-address)")
     require(is_count(max_retries, 0), f"max_retries must be an integer >= 0, got {max_retries!r}")
     require(gpus_per_run is None or (executor == "ray" and gpus_per_run >= 0),
             f"--gpus-per-run needs --executor ray and a number >= 0, got {gpus_per_run!r} "
@@ -109,8 +110,10 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
         from .cluster import import_ray
         import_ray()  # a missing extra is one line, before any work
     from .devices import check_device, resolve_device
-    # an unusable device is refused before any run starts (on Ray, the workers' GPUs count, not this machine's)
-    check_device(device) if executor == "ray" else resolve_device(device)
+    if executor == "ray":
+        check_device(device)    # the workers' GPUs count, not this machine's
+    else:
+        resolve_device(device)  # an unusable device is refused before any run starts
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
     checkpoint_dirs = [Path(checkpoint_dir) / run_name(c) if checkpoint_dir is not None
                        else None if d is None else checkpoint_folder(d) for c, d in zip(configs, dirs)]
