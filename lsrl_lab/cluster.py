@@ -99,7 +99,7 @@ def run_tasks(configs: Sequence[Config], checkpoint_dirs: Sequence[Path | None],
                     except ray.exceptions.RayError as e:  # its worker died more than max_retries times
                         result, error, last = None, e, "a run FAILED"
                     failed += error is not None
-                    bar.set_postfix_str(f"running {len(pending)}, failed {failed}; {last}")
+                    bar.set_postfix_str(f"queued or running {len(pending)}, failed {failed}; {last}")
                     bar.update(1)
                     yield i, result, error
             except (KeyboardInterrupt, GeneratorExit):

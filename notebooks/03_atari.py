@@ -852,7 +852,7 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 #
 # * **Submit**: each task asks for one CPU (its torch thread) and, with `--device cuda`,
 #   `--gpus-per-run` GPUs (default 1; 0.25 lets four runs share a card). Ray places them as nodes free up.
-# * **Watch**: one bar for the batch (done / running / failed, ETA), and Ray's dashboard on the head node.
+# * **Watch**: one bar for the batch (done / queued or running / failed, ETA), and Ray's dashboard on the head node.
 # * **Collect**: each task returns its run record and the driver writes the run folder under `--out`,
 #   so results need no shared disk; the checkpoints do (`--checkpoint-dir` on storage every node sees),
 #   because a task whose node dies is retried, up to 3 times, from the run's newest checkpoint, and ends
