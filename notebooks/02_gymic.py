@@ -373,11 +373,18 @@ print("\npaper's Table 1, GYMIC:", ", ".join(f"{c} {v}" for c, v in PAPER.items(
 # [`lsrl_lab/widgets.py`](../lsrl_lab/widgets.py) replays that trace with another σ_f: in a live
 # Jupyter kernel it is a slider; under `LSRL_SMOKE=1`, nbmake or a plain script it falls back to a
 # static figure for a few thresholds. Grey lines are the run's recorded switches; each threshold's
-# replayed switches are filled where the replay is exact and hollow after that.
+# replayed switches are filled where the replay is exact and hollow after that. First on the trace of a
+# shipped paper-budget run (the same in every budget), then on your own run's.
+
+# %%
+shipped_feature = next(r for r in shipped if r.config.criterion == "feature" and r.config.seed == 0)
+print(f"shipped feature run ({shipped_budget}), seed 0: {len(shipped_feature.trace)} checks, "
+      f"{shipped_feature.switching_cost} switches ({int(shipped_feature.switch_forced.sum())} forced)")
+widgets.threshold_explorer(shipped_feature)
 
 # %%
 feature_run = next(r for r in results if r.config.criterion == "feature")
-print(f"feature run, seed {feature_run.config.seed}: {len(feature_run.trace)} checks, "
+print(f"your feature run ({BUDGET} budget), seed {feature_run.config.seed}: {len(feature_run.trace)} checks, "
       f"{feature_run.switching_cost} switches ({int(feature_run.switch_forced.sum())} forced)")
 widgets.threshold_explorer(feature_run)
 
