@@ -117,8 +117,60 @@ torch.set_num_threads(1)
 #   checks `agent.updates > updates_at_deploy` before it deploys. So "None" (deploy at every step =
 #   FIX_1) costs one switch *per gradient update*: for Rainbow one per 4 env steps after warm-up.
 #
-# Section 5 shows both rules in a real switch log.
-#
+# Section 5 shows both rules in a real switch log. First, the setting in one picture: a short GYMIC run
+# under FIX_250, with a measuring device that records, at every env step, how far each network has moved
+# from where both started. The online network moves at every update; the deployed one only at switches.
+
+# %%
+from lsrl_lab import loop
+from lsrl_lab.runs import build_agent
+
+demo = lsrl_lab.make_config("gymic", "fix", preset="smoke", n=250, total_steps=1_500, learning_starts=300,
+                            eval_every=1_500, eval_episodes=1)
+agent = build_agent(demo, make_env("gymic"), "cpu")
+start = torch.nn.utils.parameters_to_vector(agent.online.parameters()).detach().clone()
+
+
+def moved(net) -> float:
+    return float((torch.nn.utils.parameters_to_vector(net.parameters()).detach() - start).norm())
+
+
+class Recorder(criteria.Criterion):
+    """A measuring device around a criterion: how far each network has moved, at every env step."""
+
+    name, label, order = "recorder", "Recorder", 99
+
+    def __init__(self, inner):
+        self.inner, self.online, self.deployed = inner, [], []
+
+    def bind(self, view, rng):
+        super().bind(view, rng)
+        self.inner.bind(view, rng)
+
+    def decide(self, t):
+        self.online.append(moved(agent.online))
+        self.deployed.append(moved(agent.deployed))
+        return self.inner.decide(t)
+
+    def on_switch(self, step):
+        self.inner.on_switch(step)
+
+
+recorder = Recorder(demo.make_criterion())
+out = loop.run(agent, recorder, make_env("gymic"), make_env("gymic", evaluation=True), total_steps=demo.total_steps,
+               eval_every=demo.eval_every, eval_episodes=1, seed=0)
+fig, ax = plt.subplots(figsize=(8, 3))
+steps = np.arange(1, len(recorder.online) + 1)
+ax.plot(steps, recorder.online, label="online network: learns at every update")
+ax.plot(steps, recorder.deployed, label="deployed network: the only one that acts")
+for k in out.switches.steps:
+    ax.axvline(k, color="grey", lw=0.8, ls=":")
+ax.set(xlabel="env step k", ylabel="distance from the initial parameters",
+       title=f"FIX_250 on GYMIC, {demo.agent.learning_starts} warm-up steps: {out.switches.cost} switches (dotted)")
+ax.legend(fontsize=8)
+plt.show()
+
+# %% [markdown]
 # ### What a good criterion should do (Sec. 1)
 #
 # 1. **Low switching cost** — the mission: fewer deployments.
