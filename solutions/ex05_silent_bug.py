@@ -36,6 +36,7 @@ LSRL_SMOKE = os.environ.get("LSRL_SMOKE") == "1"
 TOTAL_STEPS = 600 if LSRL_SMOKE else 1_500  # env steps of each demo run (learning starts at 200)
 
 # %%
+import matplotlib.pyplot as plt
 import torch
 from torch import nn
 
@@ -135,8 +136,30 @@ class ChangeWatcher(Criterion):
         self.inner.on_switch(step)
 
 
-log, watcher = run_with(suspect_deploy, ChangeWatcher)
+class TimedWatcher(ChangeWatcher):
+    """The same device, keeping the env steps of the changes it sees."""
+
+    def __init__(self, inner, agent):
+        super().__init__(inner, agent)
+        self.steps, self.step = [], 0
+
+    def decide(self, t):
+        self.step = t.step
+        return super().decide(t)
+
+    def look(self):
+        before = self.changes
+        super().look()
+        if self.changes > before:
+            self.steps.append(self.step)
+
+
+log, watcher = run_with(suspect_deploy, TimedWatcher)
 print(f"the switch log: {log.cost} switches; the deployed network changed at {watcher.changes} env steps")
+fig, ax = plt.subplots(figsize=(8, 1.8))
+ax.eventplot([watcher.steps, log.steps], lineoffsets=[1, 0], linelengths=0.8, colors=["C3", "C0"])
+ax.set(yticks=[0, 1], yticklabels=["switch log", "deployed network changed"], xlabel="env step")
+plt.show()
 
 # %% [markdown]
 # ## 2. The hunt

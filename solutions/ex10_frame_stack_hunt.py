@@ -36,6 +36,7 @@ CASES = 20 if LSRL_SMOKE else 200  # random cases for the checks (edge cases are
 EPISODES = 100 if LSRL_SMOKE else 1_000
 
 # %%
+import matplotlib.pyplot as plt
 import numpy as np
 
 import lsrl_lab
@@ -141,6 +142,15 @@ checks.check_frame_stacks(stack_frames, cases=CASES)
 fixed = stack_frames(frames, starts, K)
 print(f"your stacks: rebuilt != acted on {(fixed != acted).reshape(len(frames), -1).any(axis=1).mean():.1%} "
       f"of the steps; leaky rows: {int(leaky_rows(stack_frames(episode_ids, starts, K)[:, :, 0]).sum())}")
+fig, axes = plt.subplots(1, 2, figsize=(9, 2.6), sharey=True)
+for ax, stacks, title in ((axes[0], stacks_as_written, "as written"), (axes[1], stack_frames, "your stacks")):
+    ids = stacks(episode_ids, starts, K)[:40, :, 0]
+    ax.imshow(ids.T, aspect="auto", cmap="tab20", interpolation="nearest")
+    leaking = np.flatnonzero(leaky_rows(ids))
+    ax.plot(leaking, np.full(len(leaking), -0.8), "rv", clip_on=False, label="leaky rows")
+    ax.set(title=f"{title}: {len(leaking)} leaky rows (red)", xlabel="stored step t")
+axes[0].set(ylabel="stack slot (newest at the bottom)")
+plt.show()
 
 # %% [markdown]
 # ## Try this
