@@ -173,9 +173,11 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
         report.figure = out / f"lab_{domain}.png"
         title = f"{criterion.label} among the shipped criteria ({template.preset} preset, seeds {seeds})"
         if domain == "gymic":
-            plots.plot_comparison(every, report.figure, title=title)
+            fig = plots.plot_comparison(every, report.figure, title=title)
         else:
-            plots.plot_grid(every, path=report.figure, ncols=4, title=title)
+            fig = plots.plot_grid(every, path=report.figure, ncols=4, title=title)
+        import matplotlib.pyplot as plt
+        plt.close(fig)  # written to report.figure
         report.text = _placement(report.rows, name)
         return report
     finally:

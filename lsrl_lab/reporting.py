@@ -156,14 +156,18 @@ def _ttests(runs: list[RunResult]) -> list[list] | None:
 
 def _figures(domain: str, runs: list[RunResult], out: Path) -> list[Path]:
     short = budget_of(runs, short=True)
+    import matplotlib.pyplot as plt
+
     files = [out / name for name in FIGURES[domain]]
     if domain == "gymic":
-        plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")
+        drawn = [plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")]
     elif domain == "mujoco":
-        plots.plot_grid(runs, path=files[0], ncols=3, title=f"Fig. 5, MuJoCo ({short})")
+        drawn = [plots.plot_grid(runs, path=files[0], ncols=3, title=f"Fig. 5, MuJoCo ({short})")]
     else:
-        plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})")
-        plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")
+        drawn = [plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})"),
+                 plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")]
+    for fig in drawn:  # written to files: nothing keeps them open
+        plt.close(fig)
     return files
 
 

@@ -24,10 +24,13 @@ NAMES = [p.stem for p in SOLUTIONS]
 
 @pytest.fixture
 def smoke(monkeypatch, tmp_path):
-    """Run notebook code the way nbmake does under CI: smoke budgets, a scratch working folder."""
+    """Run notebook code the way nbmake does under CI: smoke budgets, a scratch working folder; the
+    notebook's figures are closed afterwards (a kernel would drop them with itself)."""
+    import matplotlib.pyplot as plt
     monkeypatch.setenv("LSRL_SMOKE", "1")
     monkeypatch.chdir(tmp_path)
-    return tmp_path
+    yield tmp_path
+    plt.close("all")
 
 
 @pytest.fixture
