@@ -579,7 +579,6 @@ def _check_trigger(is_switch_count, run: _Run) -> None:
     compare(is_switch_count, lambda n: is_power_of(n, 2), [{"n": n} for n in counts], mistakes=TRIGGER_MISTAKES,
             name="is_switch_count", label=run.label, seed=run.seed, replay_seed=run.replay_seed,
             why=lambda case: "0 has no visits and is not in {1, 2, 4, ...}" if case["n"] == 0 else "")
-    run.cases = len(counts)
 
 
 TRIGGER_MISTAKES = {
