@@ -124,6 +124,41 @@ def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s
         print(f"  {name:<10} {c_sps:,.1f} SPS = {c_sps / base:.1%} of none (target >= 95%)")
 
 
+class StepClock:
+    """A tqdm-like `progress` for `loop.run` that records (env step, wall time) every 500 steps; `slope`
+    then gives the steady-state SPS."""
+
+    def __init__(self):
+        self.n, self.points = 0, []
+
+    def set_postfix(self, *args, **kwargs):
+        pass
+
+    def update(self, delta: int) -> None:
+        self.n += delta
+        self.points.append((self.n, time.perf_counter()))
+
+
+def slope(points, after: int) -> float:
+    """Steady-state env steps per second: the least-squares slope of step against wall time over the
+    points recorded after env step `after` (warm-up, compilation and start-up costs fall outside it)."""
+    steps, times = zip(*[(k, t) for k, t in points if k > after])
+    if len(steps) < 3:
+        raise ValueError(f"only {len(steps)} timing points after step {after}: run more steps")
+    mean_t, mean_k = statistics.fmean(times), statistics.fmean(steps)
+    cov = sum((t - mean_t) * (k - mean_k) for k, t in zip(steps, times))
+    return cov / sum((t - mean_t) ** 2 for t in times)
+
+
+def loop_slope(config, after: int) -> float:
+    """The steady-state SPS (`slope`) of one training loop (Alg. 1) as `train` runs it."""
+    env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
+    agent, clock = build_agent(config, env, "cpu"), StepClock()
+    run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
+        eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed, progress=clock)
+    return slope(clock.points[:-1], after)  # the last point also holds the closing evaluation
+
+
 def seconds_per_env_step(env_s: float, act_s: float, upd_s: float, updates_per_step: float) -> float:
     """Per env step of learning: env + acting + the share of an update."""
     return env_s + act_s + updates_per_step * upd_s
