@@ -98,8 +98,9 @@ def loop_sps(config) -> tuple[float, int]:
 
 
 def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s: float, upd_s: float,
-                             learning_starts: int, criteria=CRITERIA) -> None:
-    """Print the loop's SPS under none against its compute bound, then each criterion relative to none.
+                             learning_starts: int, criteria=CRITERIA) -> dict:
+    """Print the loop's SPS under none against its compute bound, then each criterion relative to none;
+    return {"sps": none's SPS, "bound": the bound, "criteria": {name: SPS / none's SPS}}.
 
     `make(criterion)` builds the benchmark's config for a criterion. The runs are interleaved (one
     round of every criterion, `repeats` rounds) so that a change in the machine's load shifts all
@@ -119,9 +120,23 @@ def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s
     print(f"loop under none: {base:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting per step, "
           f"{updates} updates in {steps} env steps of which {learning_starts} warm-up) "
           f"-> {base / bound:.1%} of bound")
+    ratios = {}
     for name in names[1:]:
-        c_sps = statistics.median(sps[name])
-        print(f"  {name:<10} {c_sps:,.1f} SPS = {c_sps / base:.1%} of none (target >= 95%)")
+        ratios[name] = statistics.median(sps[name]) / base
+        print(f"  {name:<10} {ratios[name] * base:,.1f} SPS = {ratios[name]:.1%} of none (target >= 95%)")
+    return {"sps": base, "bound": bound, "criteria": ratios}
+
+
+def summary_line(label: str, figures: dict, target_sps: float, extra: str = "") -> str:
+    """The last line of a bench: the figure its target is about, and whether each target holds."""
+    sps, bound, ratios = figures["sps"], figures["bound"], figures["criteria"]
+    worst = min(ratios, key=ratios.get) if ratios else None
+    parts = [f"{label}: {sps:,.1f} SPS under none (target >= {target_sps:,.0f}: {'holds' if sps >= target_sps else 'not yet'})",
+             f"{sps / bound:.1%} of its bound (target >= 90%: {'holds' if sps >= 0.9 * bound else 'not yet'})"]
+    if worst is not None:
+        parts.append(f"slowest criterion {worst} at {ratios[worst]:.1%} of none "
+                     f"(target >= 95%: {'holds' if ratios[worst] >= 0.95 else 'not yet'})")
+    return "; ".join(parts) + (f"; {extra}" if extra else "")
 
 
 class StepClock:

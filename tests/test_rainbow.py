@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+import lsrl_lab
 from lsrl_lab.agents.rainbow import RainbowAgent, RainbowConfig, project_distribution
 from lsrl_lab.criteria.policy import policy_difference
 from lsrl_lab.errors import LsrlError
@@ -240,3 +241,68 @@ def test_rainbow_on_atari_frames_learns_from_uint8_replay():
     assert agent.outputs("online", states, "encoder").shape == (16, 3136)
     assert agent.outputs("online", states, "hidden").shape == (16, 1024)  # both 512-unit streams
     assert 0.0 <= policy_difference(agent, states) <= 1.0
+
+
+# ================================================================================ speed options
+
+
+def _atari_agent(seed=0, **kw):
+    cfg = RainbowConfig(encoder="nature_cnn", stream_hidden=32, replay_capacity=200, learning_starts=8,
+                        minibatch_size=4, target_update=100, **kw)
+    return RainbowAgent(cfg, (84, 84), 6, total_steps=100, seed=seed, frame_dtype=np.uint8)
+
+
+def _train_atari(agent, steps=24):
+    """Feed random frames; return the online weights and the losses of the updates."""
+    rng = np.random.default_rng(1)
+    obs, losses = rng.integers(0, 256, (4, 84, 84), dtype=np.uint8), []
+    for k in range(1, steps + 1):
+        nxt = rng.integers(0, 256, (84, 84), dtype=np.uint8)
+        agent.observe(obs, int(rng.integers(6)), float(rng.normal()), nxt, k - 1, False, False)
+        if agent.update(k):
+            losses.append(agent.last_loss)
+        obs = np.concatenate([obs[1:], nxt[None]])
+    return _params(agent.online), losses
+
+
+def test_speed_options_are_off_in_every_preset():
+    """bf16 and channels-last change round-off, so the presets (paper above all) leave them off."""
+    for domain in ("gymic", "atari"):
+        for preset in ("paper", "quick", "smoke"):
+            cfg = lsrl_lab.make_config("gymic" if domain == "gymic" else "atari:Pong", "none", preset=preset)
+            assert (cfg.agent.precision, cfg.agent.channels_last) == ("fp32", False), (domain, preset)
+
+
+def test_channels_last_keeps_the_weights_and_the_outputs_to_round_off():
+    default, nhwc = _atari_agent(), _atari_agent(channels_last=True)
+    assert _same(_params(default.online), _params(nhwc.online))  # the same initialisation
+    conv = nhwc.online.encoder.net[0].weight
+    assert conv.is_contiguous(memory_format=torch.channels_last) and not conv.is_contiguous()
+    frames = torch.randint(0, 256, (8, 4, 84, 84), dtype=torch.uint8)
+    torch.testing.assert_close(nhwc.online(frames), default.online(frames), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(nhwc.outputs("online", frames, "encoder"), default.outputs("online", frames, "encoder"))
+    a, la = _train_atari(default)
+    b, lb = _train_atari(nhwc)
+    assert len(la) == len(lb) == 4
+    torch.testing.assert_close(lb, la, rtol=1e-4, atol=1e-5)  # the same learning, up to round-off
+    for x, y in zip(a, b):
+        torch.testing.assert_close(y, x, rtol=1e-3, atol=1e-5)
+    assert nhwc.online.encoder.net[0].weight.is_contiguous(memory_format=torch.channels_last)  # kept by Adam
+
+
+@pytest.mark.parametrize("extra", [dict(precision="bf16"), dict(precision="bf16", channels_last=True)])
+def test_bf16_updates_are_repeatable_and_really_in_bf16(extra):
+    a, la = _train_atari(_atari_agent(**extra))
+    b, lb = _train_atari(_atari_agent(**extra))
+    assert la == lb and _same(a, b)  # same seed, same run
+    ref, lref = _train_atari(_atari_agent())
+    assert la != lref  # bf16 changes the numbers (so it is an option, off in every preset) ...
+    assert np.allclose(la, lref, rtol=0.05)  # ... but only by round-off: the same loss to a few percent
+    assert all(p.dtype == torch.float32 for p in a)  # master weights, Adam and the loss stay float32
+
+
+@pytest.mark.parametrize("bad, message", [(dict(precision="fp16"), "precision must be one of fp32, bf16"),
+                                          (dict(channels_last=True), "channels_last applies to the Nature CNN")])
+def test_speed_options_reject_bad_values(bad, message):
+    with pytest.raises(LsrlError, match=message):
+        RainbowConfig(**bad)

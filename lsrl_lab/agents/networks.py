@@ -17,6 +17,12 @@ from torch.nn import functional as F
 from ..interface import FEATURE_LAYERS, NETWORKS
 
 ENCODERS = ("mlp", "nature_cnn")
+PRECISIONS = ("fp32", "bf16")
+
+
+def autocast(device: torch.device, precision: str):
+    """bfloat16 autocast on `device` for precision "bf16"; a no-op context for "fp32"."""
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 def mlp(input_dim: int, hidden: int, layers: int, output_dim: int | None = None) -> nn.Sequential:
@@ -53,8 +59,9 @@ class NatureCNN(nn.Module):
     The flattened conv output is what the feature criterion reads by default (protocol §2).
     """
 
-    def __init__(self, in_channels: int = 4, frame_shape=(84, 84)):
+    def __init__(self, in_channels: int = 4, frame_shape=(84, 84), channels_last: bool = False):
         super().__init__()
+        self.channels_last = channels_last
         self.net = nn.Sequential(
             nn.Conv2d(in_channels, 32, 8, stride=4), nn.ReLU(),
             nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
@@ -62,13 +69,17 @@ class NatureCNN(nn.Module):
             nn.Flatten())
         with torch.no_grad():
             self.output_dim = int(self.net(torch.zeros(1, in_channels, *frame_shape)).shape[1])  # 3136
+        if channels_last:
+            self.net.to(memory_format=torch.channels_last)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x.float() * (1.0 / 255.0))
+        x = x.float() * (1.0 / 255.0)
+        return self.net(x.contiguous(memory_format=torch.channels_last) if self.channels_last else x)
 
 
-def make_encoder(kind: str, obs_shape, hidden: int = 128) -> nn.Module:
-    """The encoder a RainbowConfig names: "mlp" (GYMIC: flattened stack) or "nature_cnn" (Atari)."""
+def make_encoder(kind: str, obs_shape, hidden: int = 128, channels_last: bool = False) -> nn.Module:
+    """The encoder a RainbowConfig names: "mlp" (GYMIC: flattened stack) or "nature_cnn" (Atari, optionally
+    in channels-last layout)."""
     if kind == "mlp":
         n = 1
         for d in obs_shape:
@@ -77,7 +88,7 @@ def make_encoder(kind: str, obs_shape, hidden: int = 128) -> nn.Module:
     if kind == "nature_cnn":
         if len(obs_shape) != 3:
             raise ValueError(f"nature_cnn needs (stack, height, width) observations, got shape {tuple(obs_shape)}")
-        return NatureCNN(obs_shape[0], obs_shape[1:])
+        return NatureCNN(obs_shape[0], obs_shape[1:], channels_last)
     raise ValueError(f"unknown encoder {kind!r}; choose one of {ENCODERS}")
 
 
@@ -102,8 +113,8 @@ class DuelingC51(nn.Module):
     def forward(self, x: torch.Tensor, log: bool = False) -> torch.Tensor:
         """(B, actions, atoms) probabilities (or log-probabilities with log=True)."""
         hv, ha = self._streams(self.encoder(x))
-        v = self.value(hv).unsqueeze(1)
-        a = self.advantage(ha).view(-1, self.num_actions, self.atoms)
+        v = self.value(hv).float().unsqueeze(1)  # .float(): bf16 autocast outputs; a no-op in float32
+        a = self.advantage(ha).float().view(-1, self.num_actions, self.atoms)
         logits = v + a - a.mean(dim=1, keepdim=True)
         return F.log_softmax(logits, dim=2) if log else F.softmax(logits, dim=2)
 

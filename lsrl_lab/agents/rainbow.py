@@ -21,7 +21,7 @@ from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
 from ..interface import POLICY_LAYER
 from ..replay import PrioritizedReplay
-from .networks import ENCODERS, DuelingC51, make_encoder, pick_network
+from .networks import ENCODERS, PRECISIONS, DuelingC51, autocast, make_encoder, pick_network
 
 
 @dataclass(frozen=True)
@@ -74,12 +74,23 @@ class RainbowConfig:
     """Units of the dueling streams' hidden layer (GYMIC 128, Atari 512)."""
     stack: int = 4
     """Frames (GYMIC: states) stacked into one observation."""
+    precision: str = "fp32"
+    """"fp32", or "bf16": the update's forward and backward passes under bfloat16 autocast (weights, Adam,
+    the C51 projection and the loss stay float32; acting and the criteria stay float32). Faster on CPUs
+    with AMX or AVX-512-BF16 and on GPUs; it changes the numbers, so no preset turns it on
+    (benchmarks/README.md gives its measured speed and effect on returns)."""
+    channels_last: bool = False
+    """Nature CNN only: conv weights and inputs in channels-last (NHWC) layout, which oneDNN runs faster on
+    CPUs. Not bit-identical to the default layout (round-off differs), so no preset turns it on."""
 
     def __post_init__(self):
         for name in ("minibatch_size", "multi_step", "atoms", "replay_capacity", "replay_period",
                      "target_update", "hidden", "stream_hidden", "stack", "bonus_hash_dim"):
             require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
         require(self.encoder in ENCODERS, f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
+        require(self.precision in PRECISIONS, f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        require(not self.channels_last or self.encoder == "nature_cnn",
+                "channels_last applies to the Nature CNN only (encoder='nature_cnn'); leave it False for the MLP")
         require(is_count(self.learning_starts, 0),
                 f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
         require(self.v_min < self.v_max, f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
@@ -172,8 +183,8 @@ class RainbowAgent:
 
     def _network(self) -> nn.Module:
         c = self.config
-        return DuelingC51(make_encoder(c.encoder, self.obs_shape, c.hidden), self.num_actions, c.atoms,
-                          c.stream_hidden)
+        return DuelingC51(make_encoder(c.encoder, self.obs_shape, c.hidden, c.channels_last), self.num_actions,
+                          c.atoms, c.stream_hidden)
 
     # --- acting: only the deployed network touches the environment -----------------------------
     def act(self, obs: np.ndarray, deterministic: bool = False) -> int:
@@ -213,12 +224,15 @@ class RainbowAgent:
         next_obs = to_device(batch.next_obs, dev)
         actions = to_device(batch.action, dev).long()
         rows = torch.arange(len(actions), device=dev)
+        precision = self.config.precision  # the networks' outputs are float32 in either precision
         with torch.no_grad():
-            best = (self.online(next_obs) * self.support).sum(-1).argmax(1)   # double-Q: online picks
-            next_probs = self.target(next_obs)[rows, best]                      # target evaluates
+            with autocast(dev, precision):
+                best = (self.online(next_obs) * self.support).sum(-1).argmax(1)   # double-Q: online picks
+                next_probs = self.target(next_obs)[rows, best]                      # target evaluates
             target = project_distribution(next_probs, to_device(batch.returns, dev),
                                           to_device(batch.discount, dev), self.support)
-        log_p = self.online(obs, log=True)[rows, actions]
+        with autocast(dev, precision):
+            log_p = self.online(obs, log=True)[rows, actions]
         per_sample = -(target * log_p).sum(1)
         loss = (to_device(batch.weights, dev) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
