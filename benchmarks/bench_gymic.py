@@ -4,9 +4,9 @@ and each criterion's SPS relative to `none` at the paper's check schedule.
     python benchmarks/bench_gymic.py [--repeats 3] [--steps 12000]
 
 Every figure is the median of `--repeats` runs in this one process (torch with one thread, as `train`
-uses); the measurements themselves are in benchmarks/common.py. Targets: env >= 20,000 steps/s; the
-loop reaches >= 90% of its compute bound (env time + acting time + a quarter of the update time, each
-measured alone); every criterion within 5% of `none`'s SPS.
+uses); the measurements themselves are in benchmarks/common.py. Targets, on the last line: env >= 20,000
+steps/s; the loop >= 1,000 SPS with learning on and >= 90% of its compute bound (env time + acting time
++ a quarter of the update time, each measured alone); every criterion within 5% of `none`'s SPS.
 """
 
 from __future__ import annotations
@@ -16,12 +16,14 @@ import dataclasses
 
 import torch
 from common import (
+    CRITERIA,
     act_seconds,
     env_seconds_per_step,
     filled_agent,
     machine_line,
     median_of,
     report_loop_and_criteria,
+    summary_line,
     update_seconds,
 )
 
@@ -33,6 +35,8 @@ def main():
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--steps", type=int, default=12_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=2_000)
+    p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
+                   help="criteria to time against none (comma-separated; '' for none)")
     args = p.parse_args()
     torch.set_num_threads(1)
     print(machine_line(args.repeats))
@@ -55,7 +59,11 @@ def main():
     act_s = median_of(args.repeats, lambda: act_seconds(agent, obs, 5_000))
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 500))
     print(f"acting (deployed net, batch 1): {act_s * 1e6:.0f} us/step")
-    report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts)
+    criteria = [c for c in args.criteria.split(",") if c]
+    figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
+                                       criteria=["none", *criteria])
+    env_ok = "holds" if 1 / env_s >= 20_000 else "not yet"
+    print(summary_line("Rainbow on GYMIC", figures, 1_000, f"env alone {1 / env_s:,.0f} steps/s (target >= 20,000: {env_ok})"))
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ loop under `none` against that compute bound, and each criterion's SPS relative 
 
 The loop runs the paper preset (2x256 MLPs, batch 128, 50 updates every 50 env steps, fixed alpha)
 with a shortened warm-up; evaluation is left out of the timing except one episode at the end.
-Target: every criterion within 5% of `none`'s SPS. The last line projects one paper run (1.5M env
-steps) and the 6-task x 6-criterion x 3-seed benchmark on this machine.
+The last lines project one paper run (1.5M env steps) and the 6-task x 6-criterion x 3-seed benchmark
+on this machine, then the target line: >= 160 SPS (2.5x CleanRL's SAC), >= 90% of the bound, every
+criterion within 5% of `none`'s SPS.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import argparse
 
 import torch
 from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
-                    median_of, report_loop_and_criteria, seconds_per_env_step, update_seconds)
+                    median_of, report_loop_and_criteria, seconds_per_env_step, summary_line, update_seconds)
 
 import lsrl_lab
 
@@ -26,6 +27,8 @@ def main():
     p.add_argument("--steps", type=int, default=4_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=1_000)
     p.add_argument("--env", default="mujoco:HalfCheetah")
+    p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
+                   help="criteria to time against none (comma-separated; '' for none)")
     args = p.parse_args()
     torch.set_num_threads(1)
     print(machine_line(args.repeats))
@@ -42,12 +45,14 @@ def main():
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 100))
     print(f"acting alone (deployed actor, a sample, batch 1): {act_s * 1e6:.0f} us/step")
     print(f"update alone (critics + actor + Polyak, batch 128, sampling included): {upd_s * 1e3:.2f} ms")
-    report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
-                             criteria=CRITERIA)
+    criteria = [c for c in args.criteria.split(",") if c]
+    figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
+                                       criteria=["none", *criteria])
     per_step = seconds_per_env_step(env_s, act_s, upd_s, 1.0)  # 50 updates every 50 env steps
     print(f"projected paper run (1.5M env steps, compute bound under none): {hours(1_500_000, per_step)}; "
           f"6 tasks x 6 criteria x 3 seeds = 108 runs: {hours(108 * 1_500_000, per_step)} of one core "
           f"(HalfCheetah; the updates dominate, so the other tasks cost about the same)")
+    print(summary_line(f"SAC on {args.env}", figures, 160))
 
 
 if __name__ == "__main__":

@@ -25,11 +25,22 @@ def autocast(device: torch.device, precision: str):
     return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
-def mlp(input_dim: int, hidden: int, layers: int, output_dim: int | None = None) -> nn.Sequential:
+class MLP(nn.Sequential):
+    """Linear and ReLU layers in sequence, run as F.linear / torch.relu calls on the layers' own parameters:
+    the same ops (bit for bit) as nn.Sequential's forward, without a module call per layer, which is most
+    of the time of these small layers at batch 1 to 128."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for m in self:
+            x = F.linear(x, m.weight, m.bias) if isinstance(m, nn.Linear) else torch.relu(x)
+        return x
+
+
+def mlp(input_dim: int, hidden: int, layers: int, output_dim: int | None = None) -> MLP:
     """`layers` Linear + ReLU layers of `hidden` units, then an optional linear output layer."""
     dims = [input_dim] + [hidden] * layers
     body = [m for a, b in zip(dims, dims[1:]) for m in (nn.Linear(a, b), nn.ReLU())]
-    return nn.Sequential(*body, *([nn.Linear(hidden, output_dim)] if output_dim is not None else []))
+    return MLP(*body, *([nn.Linear(hidden, output_dim)] if output_dim is not None else []))
 
 
 def pick_network(agent, network: str) -> nn.Module:
@@ -108,13 +119,15 @@ class DuelingC51(nn.Module):
         self.advantage = nn.Linear(hidden, num_actions * atoms)
 
     def _streams(self, f: torch.Tensor):
-        return F.relu(self.value_hidden(f)), F.relu(self.advantage_hidden(f))
+        vh, ah = self.value_hidden, self.advantage_hidden  # F.linear: nn.Linear's op without its module call
+        return F.relu(F.linear(f, vh.weight, vh.bias)), F.relu(F.linear(f, ah.weight, ah.bias))
 
     def forward(self, x: torch.Tensor, log: bool = False) -> torch.Tensor:
         """(B, actions, atoms) probabilities (or log-probabilities with log=True)."""
         hv, ha = self._streams(self.encoder(x))
-        v = self.value(hv).float().unsqueeze(1)  # .float(): bf16 autocast outputs; a no-op in float32
-        a = self.advantage(ha).float().view(-1, self.num_actions, self.atoms)
+        v = F.linear(hv, self.value.weight, self.value.bias).float().unsqueeze(1)  # .float(): bf16 autocast
+        a = F.linear(ha, self.advantage.weight, self.advantage.bias).float()        # outputs; no-op in fp32
+        a = a.view(-1, self.num_actions, self.atoms)
         logits = v + a - a.mean(dim=1, keepdim=True)
         return F.log_softmax(logits, dim=2) if log else F.softmax(logits, dim=2)
 

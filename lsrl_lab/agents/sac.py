@@ -159,7 +159,7 @@ class TanhGaussianActor(nn.Module):
 
     def forward(self, x: torch.Tensor):
         """(mean, log_std) of the pre-tanh Gaussian, each (B, act_dim); log_std clamped."""
-        mean, log_std = self.head(self.encoder(x)).chunk(2, dim=-1)
+        mean, log_std = F.linear(self.encoder(x), self.head.weight, self.head.bias).chunk(2, dim=-1)
         return mean, log_std.clamp(self.log_std_min, self.log_std_max)
 
     def linear_layers(self):
