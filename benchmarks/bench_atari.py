@@ -1,7 +1,7 @@
 """Throughput of deterministic Rainbow on Atari (Pong): the env alone, acting alone, an update alone,
 the training loop under `none` against that compute bound, and each criterion relative to `none`.
 
-    python benchmarks/bench_atari.py [--repeats 3] [--steps 3000] [--learning-starts 1000] [--threads 1]
+    python benchmarks/bench_atari.py [--repeats 3] [--steps 3000] [--learning-starts 500] [--threads 1] [--fast]
 
 The loop runs the paper preset (Nature CNN, batch 32, one update per 4 env steps, PER, count bonus)
 with a shortened warm-up so that most of the measured steps learn; evaluation is left out of the
@@ -22,7 +22,7 @@ import time
 import numpy as np
 import torch
 from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, loop_sps, machine_line,
-                    median_of, report_loop_and_criteria, seconds_per_env_step, summary_line, update_seconds)
+                    median_of, report_loop_and_criteria, thread_gain, seconds_per_env_step, summary_line, update_seconds)
 
 import lsrl_lab
 from lsrl_lab.criteria.feature import feature_similarity
@@ -43,7 +43,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--steps", type=int, default=3_000, help="env steps per training loop")
-    p.add_argument("--learning-starts", type=int, default=1_000)
+    p.add_argument("--learning-starts", type=int, default=500)
     p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s torch_threads, 1 by default)")
     p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
                    help="criteria to time against none (comma-separated; '' for none)")
@@ -73,6 +73,7 @@ def main():
     for name, u in upd.items():
         print(f"update alone (batch 32, sampling included), {name}: {u * 1e3:.1f} ms "
               f"({upd_s / u:.2f}x the default)")
+    print(thread_gain(agent, 20, args.repeats))
     states = agent.recent_states(512, 10_000, np.random.default_rng(0))
     checks = {"policy check (2 full passes over 512 states)": lambda: policy_difference(agent, states),
               "feature check (2 encoder passes over 512 states)": lambda: feature_similarity(agent, states)}

@@ -23,6 +23,7 @@ from common import (
     machine_line,
     median_of,
     report_loop_and_criteria,
+    thread_gain,
     summary_line,
     update_seconds,
 )
@@ -59,6 +60,7 @@ def main():
     act_s = median_of(args.repeats, lambda: act_seconds(agent, obs, 5_000))
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 500))
     print(f"acting (deployed net, batch 1): {act_s * 1e6:.0f} us/step")
+    print(thread_gain(agent, 500, args.repeats))
     criteria = [c for c in args.criteria.split(",") if c]
     figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
                                        criteria=["none", *criteria])

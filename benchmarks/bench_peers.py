@@ -24,7 +24,7 @@ import statistics
 import time
 
 import torch
-from common import loop_slope, machine_line, slope
+from common import loop_sps, machine_line, slope
 
 import lsrl_lab
 
@@ -54,7 +54,7 @@ def _clock_callback(points):
 def ours_sac(steps, learning_starts):
     cfg = lsrl_lab.make_config(SAC_ENV, "none", preset="paper", total_steps=steps, learning_starts=learning_starts,
                                eval_every=steps, eval_episodes=1, replay_capacity=100_000)
-    return loop_slope(cfg, after=learning_starts + 500)
+    return loop_sps(cfg)[0]
 
 
 def peer_sac(steps, learning_starts):
@@ -71,7 +71,7 @@ def peer_sac(steps, learning_starts):
 def ours_rainbow(steps, learning_starts):
     cfg = lsrl_lab.make_config(ATARI_ENV, "none", preset="paper", total_steps=steps, learning_starts=learning_starts,
                                eval_every=steps, eval_episodes=1, replay_capacity=50_000)
-    return loop_slope(cfg, after=learning_starts + 500)
+    return loop_sps(cfg)[0]
 
 
 def peer_dqn(steps, learning_starts):

@@ -16,7 +16,7 @@ import argparse
 
 import torch
 from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
-                    median_of, report_loop_and_criteria, seconds_per_env_step, summary_line, update_seconds)
+                    median_of, report_loop_and_criteria, thread_gain, seconds_per_env_step, summary_line, update_seconds)
 
 import lsrl_lab
 
@@ -45,6 +45,7 @@ def main():
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 100))
     print(f"acting alone (deployed actor, a sample, batch 1): {act_s * 1e6:.0f} us/step")
     print(f"update alone (critics + actor + Polyak, batch 128, sampling included): {upd_s * 1e3:.2f} ms")
+    print(thread_gain(agent, 100, args.repeats))
     criteria = [c for c in args.criteria.split(",") if c]
     figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
                                        criteria=["none", *criteria])

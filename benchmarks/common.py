@@ -78,23 +78,28 @@ def act_seconds(agent, obs, n: int) -> float:
     return (time.perf_counter() - t) / n
 
 
-def update_seconds(agent, n: int) -> float:
-    """One gradient update alone, sampling included."""
+def update_seconds(agent, n: int, threads: int | None = None) -> float:
+    """One gradient update alone, sampling included; with `threads`, torch's intra-op threads for it."""
     batch = agent.config.minibatch_size
     beta = (0.5,) if agent.action_kind == "discrete" else ()  # the prioritized replay takes PER's beta
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads or before)
     t = time.perf_counter()
     for _ in range(n):
         agent.learn(agent.replay.sample(batch, *beta))
-    return (time.perf_counter() - t) / n
+    seconds = (time.perf_counter() - t) / n
+    torch.set_num_threads(before)
+    return seconds
 
 
-def loop_sps(config) -> tuple[float, int]:
-    """One training loop (Alg. 1) as `train` runs it; returns (env steps/s, updates)."""
-    env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
-    agent = build_agent(config, env)
-    out = run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
-              eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed)
-    return config.total_steps / out.wall_time, out.updates
+def thread_gain(agent, n: int, repeats: int) -> str:
+    """One update with 1 and with 2 torch threads, interleaved; the line that reports the ratio."""
+    one, two = [], []
+    for _ in range(repeats):
+        one.append(update_seconds(agent, n, 1))
+        two.append(update_seconds(agent, n, 2))
+    a, b = statistics.median(one), statistics.median(two)
+    return f"update alone with 2 torch threads: {b * 1e3:.2f} ms against {a * 1e3:.2f} ms with 1 ({a / b:.2f}x)"
 
 
 def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s: float, upd_s: float,
@@ -104,8 +109,7 @@ def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s
 
     `make(criterion)` builds the benchmark's config for a criterion. The runs are interleaved (one
     round of every criterion, `repeats` rounds) so that a change in the machine's load shifts all
-    criteria alike. Acting during the warm-up costs the same as after it for Rainbow; for SAC the
-    warm-up acts uniformly at random (cheaper), which makes this bound slightly pessimistic.
+    criteria alike. The SPS and the bound are both for the steady state, with learning on.
     """
     names = ["none", *[c for c in criteria if c != "none"]]
     sps = {name: [] for name in names}
@@ -116,10 +120,10 @@ def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s
             sps[name].append(value)
             updates = n_updates if name == "none" else updates
     base = statistics.median(sps["none"])
-    bound = steps / (steps * (env_s + act_s) + updates * upd_s)
-    print(f"loop under none: {base:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting per step, "
-          f"{updates} updates in {steps} env steps of which {learning_starts} warm-up) "
-          f"-> {base / bound:.1%} of bound")
+    per_step = updates / (steps - learning_starts)  # updates per env step once learning is on
+    bound = 1 / (env_s + act_s + per_step * upd_s)
+    print(f"loop under none, steady state: {base:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting + "
+          f"{per_step:.3g} updates per env step, each timed alone) -> {base / bound:.1%} of bound")
     ratios = {}
     for name in names[1:]:
         ratios[name] = statistics.median(sps[name]) / base
@@ -165,13 +169,18 @@ def slope(points, after: int) -> float:
     return cov / sum((t - mean_t) ** 2 for t in times)
 
 
-def loop_slope(config, after: int) -> float:
-    """The steady-state SPS (`slope`) of one training loop (Alg. 1) as `train` runs it."""
+def loop_sps(config) -> tuple[float, int]:
+    """One training loop (Alg. 1) as `train` runs it; returns (steady-state env steps/s, updates).
+
+    The SPS is the `slope` after the warm-up (learning_starts + 500 env steps), so it is the rate with
+    learning on, whatever share of the run the warm-up is.
+    """
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     agent, clock = build_agent(config, env, "cpu"), StepClock()
-    run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
-        eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed, progress=clock)
-    return slope(clock.points[:-1], after)  # the last point also holds the closing evaluation
+    out = run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
+              eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed, progress=clock)
+    # the last point also holds the closing evaluation
+    return slope(clock.points[:-1], config.agent.learning_starts + 500), out.updates
 
 
 def seconds_per_env_step(env_s: float, act_s: float, upd_s: float, updates_per_step: float) -> float:
