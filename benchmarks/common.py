@@ -19,6 +19,7 @@ from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from lsrl_lab.devices import keep_host_memory  # noqa: E402
 from lsrl_lab.envs import make_env  # noqa: E402
 from lsrl_lab.loop import run
 from lsrl_lab.replay import FrameStack  # noqa: E402
@@ -26,6 +27,7 @@ from lsrl_lab.runs import build_agent  # noqa: E402
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 threadpool_limits(1, user_api="blas")  # as train() does: numpy's BLAS on one thread, like torch
+keep_host_memory()  # as loop.run() does, so that the parts timed alone run as they do in the loop
 
 
 def machine_line(repeats: int) -> str:

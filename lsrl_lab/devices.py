@@ -18,7 +18,11 @@ import torch
 
 from .errors import LsrlError
 
-__all__ = ["check_device", "resolve_device", "to_device", "make_deterministic", "describe"]
+__all__ = ["check_device", "resolve_device", "to_device", "make_deterministic", "describe", "keep_host_memory"]
+
+HEAP_THRESHOLD = 32 << 20
+"""Bytes below which freed host memory stays in the heap for reuse (`keep_host_memory`)."""
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # mallopt's parameter numbers (glibc malloc.h)
 
 _SPEC = re.compile(r"^(auto|cpu|cuda(:\d+)?)$")
 
@@ -75,3 +79,27 @@ def describe(device: torch.device) -> str:
         return str(device)
     index = device.index if device.index is not None else torch.cuda.current_device()
     return f"cuda:{index} ({torch.cuda.get_device_name(index)})"
+
+
+def keep_host_memory(threshold: int = HEAP_THRESHOLD) -> bool:
+    """Let freed host memory below `threshold` bytes be reused instead of going back to the OS (glibc only).
+
+    By default glibc serves every allocation above 128 KB with fresh pages from the kernel and unmaps them
+    on free. A training step allocates dozens of tensors of that size (a GYMIC head output of 32 x 1275
+    floats is 163 KB; a check's 512-state batch is 2.6 MB), so every step page-faults on all of them:
+    a policy check on GYMIC took 4-5 times its arithmetic (benchmarks/README.md). Raising glibc's mmap and
+    trim thresholds keeps those pages in the heap. The arithmetic is untouched, so runs stay
+    bit-identical; the cost is up to `threshold` of freed memory the process keeps. LSRL_KEEP_HOST_MEMORY=0
+    leaves glibc's defaults. Returns whether the thresholds were set (False off glibc, e.g. on macOS or
+    Windows, where nothing changes).
+    """
+    if os.environ.get("LSRL_KEEP_HOST_MEMORY", "1") == "0":
+        return False
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, int(threshold)) and mallopt(_M_TRIM_THRESHOLD, 8 * int(threshold)))

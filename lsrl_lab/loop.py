@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from .criteria.base import Criterion, StepInfo
+from .devices import keep_host_memory
 from .interface import Agent
 from .replay import FrameStack
 
@@ -133,6 +134,7 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
     info["game_over"] = False. `checkpoints` (a `checkpoint.Checkpoints`) saves the run state on its
     schedule and, when it holds one, the run continues from its newest checkpoint.
     """
+    keep_host_memory()  # every step's tensors reuse heap pages instead of page-faulting (devices.py)
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)

@@ -31,7 +31,7 @@ from .errors import LsrlError
 from .results import domain_table, format_domain_table, group_by_env, summarize_domain
 from .runs import RunResult, load_runs
 
-__all__ = ["report", "Report", "DomainReport", "budget_of"]
+__all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table"]
 
 FIGURES = {"gymic": ("fig1_gymic.png",), "atari": ("fig3_atari.png", "fig4_atari.png"), "mujoco": ("fig5_mujoco.png",)}
 
@@ -75,6 +75,17 @@ def budget_of(runs: list[RunResult], short: bool = False) -> str:
     return (f"preset {one(presets, '{}')}: {one(steps)} {unit} per run ({one(warm)} warm-up), evaluation every "
             f"{one(every)} over {one(episodes)} episodes; seeds {', '.join(map(str, seeds))}; "
             f"{len(envs)} task(s): {', '.join(e.partition(':')[2] or e for e in envs)}; {len(runs)} runs")
+
+
+def coverage(runs: list[RunResult]) -> str:
+    """Which criteria and how many seeds the runs hold per task, e.g. "Hopper: none x2, fix x2, policy x1",
+    so that a figure drawn from a benchmark still under way says what it rests on."""
+    tasks: dict[str, dict[str, int]] = {}
+    for r in runs:
+        counts = tasks.setdefault(r.config.env.partition(":")[2] or r.config.env, {})
+        counts[r.config.criterion] = counts.get(r.config.criterion, 0) + 1
+    return "; ".join(f"{task}: " + ", ".join(f"{c} x{counts[c]}" for c in _ordered(counts))
+                     for task, counts in tasks.items())
 
 
 def _ordered(names) -> list[str]:
@@ -134,6 +145,11 @@ def _per_task(runs: list[RunResult]) -> list[list]:
             table.append([env.partition(":")[2] or env, name, len(rs), f"{rewards.mean():.2f} ± {rewards.std():.2f}",
                           f"{costs.mean():.1f} ± {costs.std():.1f}"])
     return table
+
+
+def task_table(runs: list[RunResult]) -> str:
+    """The Tables 2/3-style per-task table as Markdown; unlike Table 1 it needs no complete set of criteria."""
+    return _markdown(_per_task(runs))
 
 
 def _sigma_sweep(runs: list[RunResult], score: str, sigmas: Sequence[float]) -> list[list]:

@@ -886,6 +886,29 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 # and 800 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
 
 # %%
+shipped, shipped_budget = course.shipped_runs("atari")
+print(f"shipped Atari runs ({shipped_budget}): {lsrl_lab.reporting.coverage(shipped)}")
+fig = plots.plot_atari_summary(shipped, title=f"Fig. 3 from the shipped runs ({shipped_budget})\n"
+                                              f"{lsrl_lab.reporting.coverage(shipped)}")
+plt.show()
+fig = plots.plot_grid(shipped, ncols=4, title=f"Fig. 4 from the shipped runs ({shipped_budget})")
+plt.show()
+print(lsrl_lab.reporting.task_table(shipped))
+
+# %% [markdown]
+# These are the runs this repository ships (`results/atari/`: the reduced benchmark, 100K agent steps
+# per run where the paper runs 3M; `results/README.md` says which runs are in, on which machine and
+# when). The first line says which criteria each game holds so far: the reduced benchmark is filled in
+# as its runs finish (an Atari run takes about an hour on one core), and a criterion absent from a
+# panel has not been run yet. `lsrl-lab report results/atari` regenerates these figures and tables
+# from a clean clone. At 100K agent steps Rainbow is at the very start of learning on Pong, so the
+# reward curves show how little 90K steps of learning buy; the costs already show each criterion's
+# mechanics (None one switch per update, i.e. per 4 agent steps after the warm-up).
+#
+# Next, the same calls on the runs this notebook trained at your budget, read back from their folders
+# as the benchmark's would be.
+
+# %%
 source = BENCH_DIR if (not LSRL_SMOKE and not plan.todo) else RUN_DIR
 loaded = lsrl_lab.runs.load_runs(source)
 print(f"{len(loaded)} run folders read from {source}")
@@ -897,8 +920,9 @@ for name, s in summary.items():
     print(f"  {name:<9} over {s['games']} game(s): mean HNS at the end {s['hns'][-1]:+.3f}, "
           f"switching cost / None's at the end {s['cost'][-1]:.4f}")
 n_games = len({r.config.env for r in loaded})
-fig = plots.plot_atari_summary(loaded, title=f"Fig. 3 layout, {n_games} game(s), "
-                                             f"preset {loaded[0].config.preset!r}")
+fig = plots.plot_atari_summary(loaded, title=f"your runs: Fig. 3 layout, {n_games} game(s), "
+                                             f"preset {loaded[0].config.preset!r} (smoke-sized: not a finding)"
+                                             if LSRL_SMOKE else f"your runs: Fig. 3, {n_games} game(s)")
 plt.show()
 fig = plots.plot_grid(loaded, ncols=min(8, n_games), title=f"Fig. 4 layout, preset {loaded[0].config.preset!r}")
 plt.show()

@@ -692,12 +692,33 @@ for c in CRITERIA[1:]:
 # ## 4. Fig. 5: reward and switching cost per task
 #
 # `plots.plot_grid` draws Fig. 5: for each task the deployed actor's evaluation return (top; mean ±
-# std over seeds) above the switching cost on a log scale (bottom). In smoke mode it has one task;
-# the full run fills all six.
+# std over seeds) above the switching cost on a log scale (bottom). First from the runs this
+# repository ships (`results/mujoco/`: the reduced benchmark, 100K env steps per run where the paper
+# runs 1.5M; `results/README.md` says which runs are in, on which machine and when), whatever your
+# budget. The title says which criteria and seeds each task holds: the reduced benchmark is filled in
+# as its runs finish, so a criterion missing from a panel has not been run yet. `lsrl-lab report
+# results/mujoco` regenerates the figure and its tables from a clean clone.
 
 # %%
+shipped, shipped_budget = course.shipped_runs("mujoco")
+fig = plots.plot_grid(shipped, ncols=3, title=f"Fig. 5 from the shipped runs ({shipped_budget})\n"
+                                              f"{lsrl_lab.reporting.coverage(shipped)}")
+plt.show()
+print(lsrl_lab.reporting.task_table(shipped))
+
+# %% [markdown]
+# At 100K env steps (a fifteenth of a paper run, 95K of them learning) the reward curves are the
+# start of learning and the costs are those of 1,900 updates. Whatever the budget, None's cost is
+# one switch per 50 env steps after the warm-up and FIX_n's a staircase below it.
+#
+# Next, the same figure from the runs this notebook trained, at your budget. In smoke mode it has one
+# task and 2K env steps: its reward curves are noise; the costs show each criterion's mechanics only.
+
+# %%
+caption = {"smoke": "smoke budget: noise, not a finding", "quick": "quick budget: smoke-sized runs, not a finding"}
 fig = plots.plot_grid(results, envs=ENVS, ncols=3,
-                      title=f"MuJoCo, SAC, preset {PRESET!r}, seeds {list(SEEDS)}")
+                      title=f"your run: MuJoCo, SAC, preset {PRESET!r}, seeds {list(SEEDS)} "
+                            f"({caption.get(BUDGET, 'the paper budget')})")
 plt.show()
 
 # %% [markdown]

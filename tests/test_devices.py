@@ -62,3 +62,22 @@ def test_a_gpu_checkpoint_resumes_to_the_same_run(tmp_path, monkeypatch):
         lsrl_lab.train(cfg, tmp_path / "run", progress=False, device="cuda")
     monkeypatch.delenv("LSRL_FAULT")
     assert_same_run(reference, lsrl_lab.train(cfg, tmp_path / "run", progress=False, device="cuda", resume=True))
+
+
+def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
+    """loop.run raises glibc's mmap and trim thresholds once per loop (devices.keep_host_memory); the
+    environment variable opts out; off glibc nothing is set and False says so."""
+    import platform
+
+    from lsrl_lab import devices, loop
+    calls = []
+    monkeypatch.setattr(loop, "keep_host_memory", lambda: calls.append(1) or True)
+    cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=300, learning_starts=100, eval_every=300,
+                               eval_episodes=1)
+    lsrl_lab.train(cfg, progress=False)
+    assert calls == [1]
+    monkeypatch.setenv("LSRL_KEEP_HOST_MEMORY", "0")
+    assert devices.keep_host_memory() is False
+    monkeypatch.delenv("LSRL_KEEP_HOST_MEMORY")
+    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+        assert devices.keep_host_memory() is True

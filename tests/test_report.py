@@ -167,3 +167,13 @@ def test_the_shipped_gymic_table_in_the_readme_is_what_report_prints(tmp_path):
     assert (tmp_path / "gymic_table1.md").read_text().strip() == quoted
     assert (shipped_results("gymic") / "report" / "gymic_table1.md").read_text().strip() == quoted
     assert len(fresh.domains["gymic"].rows) == 6 and "18 runs" in fresh.domains["gymic"].budget
+
+
+def test_coverage_and_task_table_describe_a_benchmark_still_under_way(shipped):
+    """A figure drawn from part of a benchmark says what it rests on; the per-task table needs no full set."""
+    runs = [r for r in lsrl_lab.runs.load_runs(shipped) if not (r.config.criterion == "fix" and r.config.seed == 1)]
+    assert lsrl_lab.reporting.coverage(runs) == "gymic: none x2, fix x1"
+    table = lsrl_lab.reporting.task_table(runs).splitlines()
+    assert table[0] == "| task | criterion | seeds | reward R (last 10%) | switching cost C |"
+    fix = next(r for r in runs if r.config.criterion == "fix")
+    assert table[3] == f"| gymic | fix | 1 | {fix.final_reward:.2f} ± 0.00 | {float(fix.switching_cost):.1f} ± 0.0 |"
