@@ -774,20 +774,20 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
       f"= {core_h / 24:,.0f} core-days")
 
 # %% [markdown]
-# The same arithmetic from the figures `benchmarks/bench_atari.py` measured on this 2-core CPU, quiet
-# (env 0.37 ms and acting 1.23 ms per agent step, 59.2 ms per update, 324 ms per policy check on 512
-# states): **≈ 13.8 h of one core per run** under None, FIX, Feature, Visitation and Info (evaluations
-# at the untrained agent's game length included), **≈ 22 h under Policy** (93 125 checks of 324 ms
-# on top; the bench measured Policy's loop at 62% of None's speed, the other criteria at 95–101%),
-# so ≈ 91 core-hours per game and seed and **≈ 15 300 core-hours (≈ 1.7 core-years) for the 1008
-# runs** — as a compute bound. The bench's own training loop ran at 94.5% of that bound, so budget
-# ≈ 16 000 core-hours. The estimate uses Pong's emulation cost for
+# The same arithmetic from the figures `benchmarks/bench_atari.py` measured on this 2-core CPU, quiet,
+# on 2026-12-15 (env 0.37 ms and acting 1.20 ms per agent step, 72.4 ms per update, 350 ms per policy
+# check on 512 states): **≈ 16.4 h of one core per run** under None, FIX, Feature, Visitation and Info
+# (before evaluations), **≈ 25.5 h under Policy** (93 750 checks of 350 ms on top; the bench measured
+# Policy's loop at 66% of None's speed, the other criteria at 99–109%), so ≈ 108 core-hours per game
+# and seed and **≈ 18 000 core-hours (≈ 2 core-years) for the 1008 runs** — as a compute bound. The
+# bench's own training loop ran at its bound (101%), so budget
+# ≈ 18 000 core-hours. The estimate uses Pong's emulation cost for
 # every game (the env is about 2% of a step's cost here, so the game matters little) and one core
 # per run (`torch_threads=1`, the default). The evaluations are the uncertain part: they are counted
 # at the untrained Pong agent's game length, but an evaluation game can last up to the 27K-step cap —
 # in Breakout, for example, a policy that never presses FIRE after a life loss leaves the ball
 # unserved until then (a smoke run of Breakout took about 110 s here, against Pong's 13 s). At worst,
-# every evaluation game at the cap, that adds the hours section 3.1 printed per run. On a 2-core machine that is over a year: the full
+# every evaluation game at the cap, that adds the hours section 3.1 printed per run. On a 2-core machine that is about a year: the full
 # benchmark is a cluster job. A GPU changes the picture mainly for the updates, which are ~90% of it.
 #
 # ### 5.2 Running it in pieces
@@ -859,7 +859,7 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 #   bit-identical to an uninterrupted run. A run that raises is recorded as failed and not retried.
 # * **Report**: when every run is in, the same RSI row and figures as above.
 #
-# With the ~16 000 core-hours of section 5.1, a cluster of 500 cores takes about 32 hours; the updates
+# With the ~18 000 core-hours of section 5.1, a cluster of 500 cores takes about 36 hours; the updates
 # are ~90% of a run's cost, which is what a GPU (`--device auto` picks one where there is one) speeds up.
 
 # %% [markdown]

@@ -757,20 +757,21 @@ if LSRL_SMOKE:
 #
 # **What it costs.** The paper's protocol is 6 tasks × 6 criteria × 3 seeds = 108 runs of 1.5M env
 # steps. Measured on this course's 2-core development machine (x86-64, torch 2.13 CPU, one thread per
-# run), which other jobs shared during every measurement:
+# run):
 #
 # * [`benchmarks/bench_sac.py`](../benchmarks/bench_sac.py) (HalfCheetah, paper preset, warm-up cut
-#   to 1 000 env steps; medians of 3, the criteria's runs interleaved), on a quiet machine: HalfCheetah's
-#   env alone 53 µs per step; the deployed actor acting alone 48 µs; **one SAC update** (two critics,
-#   the actor, the Polyak step, batch 128, sampling included) **5.9 ms**; the loop under None
-#   **217 env steps/s, 98.3% of its compute bound** over 4 000 env steps. Its projection: **2.5 h per
-#   paper run**, 270 core-hours for the 108. Every criterion's loop ran at 99–107% of None's env
-#   steps/s: within the noise (FIX, which computes nothing, came out at 102%). Earlier runs while
-#   other jobs shared the machine gave 6.7–8.6 ms per update and 2.8–3.6 h per run.
+#   to 1 000 env steps; medians of 3, the criteria's runs interleaved), on a quiet machine on
+#   2026-12-15: HalfCheetah's env alone 44 µs per step; the deployed actor acting alone 59 µs; **one
+#   SAC update** (two critics, the actor, the Polyak step, batch 128, sampling included) **5.5 ms**;
+#   the loop under None, learning on, **146 env steps/s, 82% of its compute bound** (the same loop
+#   measured 145–174 env steps/s in `bench_peers.py` minutes later: this VM's timings move by ±10%).
+#   Its projection: **2.3 h per paper run** as a compute bound, about 2.8 h at the loop's speed, 250–300
+#   core-hours for the 108. FIX, Policy, Feature and Visitation ran at 101–108% of None's env steps/s
+#   (within the noise), Info at 88%.
 # * The slice of section 3.1 gave 5.4–6.3 ms per env step on Hopper and 6.4–7.7 ms on Swimmer,
 #   depending on the load, i.e. **2.3–3.2 h per paper run**, almost all of it the 29 800 bursts of 50
 #   updates (≈ 1.49M gradient steps).
-# * So the whole benchmark is **about 250–390 core-hours (270 measured quiet): 5–8 days with two runs at a time** on 2
+# * So the whole benchmark is **about 250–390 core-hours (250–300 measured quiet): 5–8 days with two runs at a time** on 2
 #   cores. The env's share is small even on Ant and Humanoid (≈ 0.2 ms per step against ≈ 6 ms of
 #   updates, section 1's table). Your own figures are the ones section 3.1 printed.
 #
