@@ -47,6 +47,8 @@ class DomainReport:
     tables: dict[str, list[list]] = field(default_factory=dict)
     """name -> [header, *rows] of every table written."""
     files: list[Path] = field(default_factory=list)
+    left_out: str = ""
+    """Tasks left out of Table 1 and the σ sweep for lacking criteria the others have (a benchmark under way)."""
 
 
 @dataclass
@@ -147,6 +149,23 @@ def _per_task(runs: list[RunResult]) -> list[list]:
     return table
 
 
+def _table1_runs(runs: list[RunResult]) -> tuple[list[RunResult], str]:
+    """The runs Table 1 can average over, and what is left out: the tasks holding every criterion of the
+    domain's runs; if no task holds them all, every task with the criteria they all share."""
+    by_env = group_by_env(runs)
+    have = {env: {r.config.criterion for r in rs} for env, rs in by_env.items()}
+    every = set().union(*have.values())
+    complete = [env for env in by_env if have[env] == every]
+    if complete:
+        keep = [r for r in runs if r.config.env in complete]
+        gaps = [f"{env.partition(':')[2] or env} (no {', '.join(_ordered(every - have[env]))})"
+                for env in by_env if env not in complete]
+        return keep, "; ".join(gaps)
+    shared = set.intersection(*have.values())
+    dropped = _ordered(every - shared)
+    return [r for r in runs if r.config.criterion in shared], f"criteria not run on every task: {', '.join(dropped)}"
+
+
 def task_table(runs: list[RunResult]) -> str:
     """The Tables 2/3-style per-task table as Markdown; unlike Table 1 it needs no complete set of criteria."""
     return _markdown(_per_task(runs))
@@ -222,10 +241,11 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         if not rs:
             continue
         budget = budget_of(rs)
-        rows, table1 = _table1(rs, score if domain == "atari" else "raw")
-        d = DomainReport(domain, budget, rows)
+        averaged, left_out = _table1_runs(rs)
+        rows, table1 = _table1(averaged, score if domain == "atari" else "raw")
+        d = DomainReport(domain, budget, rows, left_out=left_out)
         d.tables = {"table1": table1, "per_task": _per_task(rs),
-                    "sigma_sweep": _sigma_sweep(rs, score if domain == "atari" else "raw", sigmas)}
+                    "sigma_sweep": _sigma_sweep(averaged, score if domain == "atari" else "raw", sigmas)}
         ttest = _ttests(rs)
         if ttest is not None:
             d.tables["ttest"] = ttest
@@ -234,7 +254,10 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         if figures:
             d.files += _figures(domain, rs, out)
         domains[domain] = d
-        text += [f"== {domain}: {budget}", format_domain_table(rows), ""]
+        text += [f"== {domain}: {budget}"]
+        if left_out:
+            text += [f"Table 1 and the sigma sweep leave out, as incomplete: {left_out}"]
+        text += [format_domain_table(rows), ""]
         text += ["no-log RSI (App. C.1): " + ", ".join(f"{r['criterion']} {r['rsi_nolog']:.4g} / "
                                                         f"{r['rsi_nolog_env_steps']:.4g}" for r in rows)]
         if ttest is None:

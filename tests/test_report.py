@@ -177,3 +177,23 @@ def test_coverage_and_task_table_describe_a_benchmark_still_under_way(shipped):
     assert table[0] == "| task | criterion | seeds | reward R (last 10%) | switching cost C |"
     fix = next(r for r in runs if r.config.criterion == "fix")
     assert table[3] == f"| gymic | fix | 1 | {fix.final_reward:.2f} ± 0.00 | {float(fix.switching_cost):.1f} ± 0.0 |"
+
+
+def test_table1_averages_over_the_tasks_that_hold_every_criterion():
+    """A benchmark under way: Table 1 uses the complete tasks and names the others; with no complete task,
+    the criteria every task holds."""
+    from types import SimpleNamespace
+
+    from lsrl_lab.reporting import _table1_runs
+
+    def runs(spec):
+        return [SimpleNamespace(config=SimpleNamespace(env=env, criterion=c)) for env, cs in spec.items() for c in cs]
+    hop, cheetah = "mujoco:Hopper", "mujoco:HalfCheetah"
+    kept, left_out = _table1_runs(runs({hop: ["none", "fix", "policy"], cheetah: ["none"]}))
+    assert {r.config.env for r in kept} == {hop} and len(kept) == 3
+    assert left_out == "HalfCheetah (no fix, policy)"
+    kept, left_out = _table1_runs(runs({hop: ["none", "fix"], cheetah: ["none", "policy"]}))
+    assert sorted((r.config.env, r.config.criterion) for r in kept) == [(cheetah, "none"), (hop, "none")]
+    assert left_out == "criteria not run on every task: fix, policy"
+    kept, left_out = _table1_runs(runs({hop: ["none", "fix"], cheetah: ["none", "fix"]}))
+    assert len(kept) == 4 and left_out == ""
