@@ -51,10 +51,13 @@ def _clock_callback(points):
     return Clock()
 
 
-def ours_sac(steps, learning_starts):
-    cfg = lsrl_lab.make_config(SAC_ENV, "none", preset="paper", total_steps=steps, learning_starts=learning_starts,
-                               eval_every=steps, eval_episodes=1, replay_capacity=100_000)
-    return loop_sps(cfg)[0]
+def ours(env, replay_capacity):
+    """lsrl_lab's loop on `env` at the paper preset under none: steady-state SPS for (steps, warm-up)."""
+    def sps(steps, learning_starts):
+        cfg = lsrl_lab.make_config(env, "none", preset="paper", total_steps=steps, learning_starts=learning_starts,
+                                   eval_every=steps, eval_episodes=1, replay_capacity=replay_capacity)
+        return loop_sps(cfg)[0]
+    return sps
 
 
 def peer_sac(steps, learning_starts):
@@ -66,12 +69,6 @@ def peer_sac(steps, learning_starts):
                 gradient_steps=50, ent_coef=0.2, policy_kwargs={"net_arch": [256, 256]}, seed=0, device="cpu")
     model.learn(steps, callback=_clock_callback(points))
     return slope(points, after=learning_starts + 500)
-
-
-def ours_rainbow(steps, learning_starts):
-    cfg = lsrl_lab.make_config(ATARI_ENV, "none", preset="paper", total_steps=steps, learning_starts=learning_starts,
-                               eval_every=steps, eval_episodes=1, replay_capacity=50_000)
-    return loop_sps(cfg)[0]
 
 
 def peer_dqn(steps, learning_starts):
@@ -98,8 +95,8 @@ def peer_dqn(steps, learning_starts):
 
 
 PAIRS = {
-    "sac": ("SAC, HalfCheetah", ours_sac, "SB3 SAC", peer_sac, 4_000, 1_000),
-    "rainbow": ("Rainbow, Pong", ours_rainbow, "SB3 DQN (less work per update)", peer_dqn, 4_000, 1_000),
+    "sac": ("SAC, HalfCheetah", ours(SAC_ENV, 100_000), "SB3 SAC", peer_sac, 4_000, 1_000),
+    "rainbow": ("Rainbow, Pong", ours(ATARI_ENV, 50_000), "SB3 DQN (less work per update)", peer_dqn, 4_000, 1_000),
 }
 
 
