@@ -27,8 +27,7 @@ def autocast(device: torch.device, precision: str):
 
 class MLP(nn.Sequential):
     """Linear and ReLU layers in sequence, run as F.linear / torch.relu calls on the layers' own parameters:
-    the same ops (bit for bit) as nn.Sequential's forward, without a module call per layer, which is most
-    of the time of these small layers at batch 1 to 128."""
+    the same ops (bit for bit) as nn.Sequential's forward, without a module call per layer."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         for m in self:
