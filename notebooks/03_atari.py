@@ -28,12 +28,12 @@
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
 # default): about 60–90 s (preset `smoke`: 800 agent steps per run, one seed; measured 56–74 s under
 # nbmake on a shared 2-core machine). `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
-# (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 28–31 hours** on a 2-core CPU
-# (None and its Fig. 2 probes first, ≈ 14.3 h; then FIX and Feature side by side, ≈ 13.8 h). That is
+# (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 33–36 hours** on a 2-core CPU
+# (None and its Fig. 2 probes first, ≈ 17 h; then FIX and Feature side by side, ≈ 16.4 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
-# [`benchmarks/bench_atari.py`](../benchmarks/bench_atari.py) on a quiet machine — env 0.37 ms +
-# acting 1.23 ms per agent step, 59.2 ms per update — plus about 6%, since the bench's training loop
-# ran at 94.5% of that bound (74.5 agent steps/s under None). Section 3.1 times the same pieces on *your* machine and
+# [`benchmarks/bench_atari.py`](../benchmarks/bench_atari.py) on a quiet machine on 2026-12-15 — env
+# 0.37 ms + acting 1.20 ms per agent step, 72.4 ms per update — and the bench's training loop ran at
+# that bound (51.6 agent steps/s under None, learning on). Section 3.1 times the same pieces on *your* machine and
 # prints the estimate before anything long starts. Completed full runs are kept in
 # `runs/lessons-atari-paper/` (git-ignored) and reused by a rerun.
 #
