@@ -81,3 +81,14 @@ def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
     monkeypatch.delenv("LSRL_KEEP_HOST_MEMORY")
     if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
         assert devices.keep_host_memory() is True
+
+
+@pytest.mark.parametrize("env", ["gymic", "atari:Pong"])
+def test_two_torch_threads_give_the_same_run_as_one(env):
+    """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
+    kernels split rows, not sums, so every switch, statistic and return is bit-identical."""
+    cfg = lsrl_lab.make_config(env, "policy", preset="smoke")
+    one = lsrl_lab.train(cfg, progress=False, torch_threads=1)
+    two = lsrl_lab.train(cfg, progress=False, torch_threads=2)
+    assert len(one.switch_steps) > 0
+    assert_same_run(one, two)
