@@ -86,8 +86,9 @@ def keep_host_memory(threshold: int = HEAP_THRESHOLD) -> bool:
 
     By default glibc serves every allocation above 128 KB with fresh pages from the kernel and unmaps them
     on free. A training step allocates dozens of tensors of that size (a GYMIC head output of 32 x 1275
-    floats is 163 KB; a check's 512-state batch is 2.6 MB), so every step page-faults on all of them:
-    a policy check on GYMIC took 4-5 times its arithmetic (benchmarks/README.md). Raising glibc's mmap and
+    floats is 163 KB; a check's 512-state batch is 2.6 MB), so each may page-fault afresh; glibc's own
+    adaptive threshold catches up only in part (benchmarks/bench_allocator.py measured the 512-state
+    checks 1.1-1.6 times faster with the thresholds raised, the updates unchanged). Raising glibc's mmap and
     trim thresholds keeps those pages in the heap. The arithmetic is untouched, so runs stay
     bit-identical; the cost is up to `threshold` of freed memory the process keeps. LSRL_KEEP_HOST_MEMORY=0
     leaves glibc's defaults. Returns whether the thresholds were set (False off glibc, e.g. on macOS or
