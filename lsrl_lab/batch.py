@@ -53,9 +53,9 @@ def _worker_init(parent: int) -> None:
 
 
 def _train_job(args):
-    config, run_dir, resume, overwrite, checkpoint_dir, device = args
+    config, run_dir, resume, overwrite, checkpoint_dir, device, threads = args
     return train(config, run_dir, progress=False, resume=resume, overwrite=overwrite,
-                 checkpoint_dir=checkpoint_dir, device=device)
+                 checkpoint_dir=checkpoint_dir, device=device, torch_threads=threads)
 
 
 def _failure(config: Config, error: BaseException) -> dict:
@@ -82,7 +82,8 @@ def _refuse_existing(configs: list[Config], dirs: list, checkpoint_dirs: list, r
 def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, jobs: int = 1,
             resume: bool = False, progress: bool = True, overwrite: bool = False, *, executor: str = "local",
             ray_address: str | None = None, gpus_per_run: float | None = None, device: str = "auto",
-            checkpoint_dir: str | os.PathLike | None = None, max_retries: int = 3) -> list[RunResult]:
+            checkpoint_dir: str | os.PathLike | None = None, max_retries: int = 3,
+            threads: int = 1) -> list[RunResult]:
     """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
 
     Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
@@ -97,8 +98,11 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     to `max_retries` times from the run's newest checkpoint, and the driver writes every run folder.
     Checkpoints go to checkpoint_dir/<run name> (default: out_dir/.checkpoints/<run name>); on a cluster
     that folder must be shared storage. `device` is where each run's networks live (see `devices`).
+    `threads` is each run's torch threads: it changes the speed, not the run (a fixed seed gives the
+    same numbers at any count); give jobs x threads <= the cores.
     """
     require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
+    require(is_count(threads), f"threads must be >= 1, got {threads!r} (torch threads per run, e.g. --threads 2)")
     require(executor in ("local", "ray"), f"unknown executor {executor!r} (choose local or ray)")
     require(executor == "ray" or ray_address is None,
             "--ray-address needs --executor ray (add --executor ray, or drop --ray-address)")
@@ -123,17 +127,18 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     failures: dict[int, dict] = {}
     if executor == "ray":
         _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, progress, out_dir,
-             dict(address=ray_address, jobs=jobs, gpus=gpus_per_run, device=device, max_retries=max_retries))
+             dict(address=ray_address, jobs=jobs, threads=threads, gpus=gpus_per_run, device=device,
+                  max_retries=max_retries))
     elif jobs == 1:
         for i in todo:
             try:
                 results[i] = train(configs[i], dirs[i], progress=progress, resume=resume, overwrite=overwrite,
-                                   checkpoint_dir=checkpoint_dirs[i], device=device)
+                                   checkpoint_dir=checkpoint_dirs[i], device=device, torch_threads=threads)
             except Exception as e:  # noqa: BLE001  (one run's failure is recorded; the batch goes on)
                 failures[i] = _failure(configs[i], e)
     else:
         _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
-              device)
+              device, threads)
     for i, d in enumerate(dirs):
         if d is not None and results[i] is not None:
             d.with_name(d.name + ".failed.json").unlink(missing_ok=True)
@@ -173,7 +178,7 @@ def _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, pro
 
 
 def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
-          device) -> None:
+          device, threads) -> None:
     """The process pool of `compare`: fills results / failures; Ctrl-C stops every worker at once."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -183,7 +188,8 @@ def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume,
     pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite, checkpoint_dirs[i], device)): i
+        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite, checkpoint_dirs[i], device,
+                                                threads)): i
                    for i in todo}
         with tqdm(total=len(todo), desc="runs", unit="run", disable=not progress) as bar:
             for fut in as_completed(futures):
@@ -286,7 +292,7 @@ def plan_benchmark(domain: str, *, envs: Sequence[str] | None = None, criteria: 
 
 def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bool = True,
               executor: str = "local", ray_address: str | None = None, gpus_per_run: float | None = None,
-              device: str = "auto", checkpoint_dir: str | os.PathLike | None = None,
+              device: str = "auto", checkpoint_dir: str | os.PathLike | None = None, threads: int = 1,
               **plan_args) -> BenchmarkReport:
     """Run (or resume) this shard of a domain's benchmark; once every run is in, Table 1's row and figures.
 
@@ -302,7 +308,8 @@ def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bo
         return report
     try:
         compare(plan.mine, plan.out, jobs=jobs, resume=True, progress=progress, executor=executor,
-                ray_address=ray_address, gpus_per_run=gpus_per_run, device=device, checkpoint_dir=checkpoint_dir)
+                ray_address=ray_address, gpus_per_run=gpus_per_run, device=device, checkpoint_dir=checkpoint_dir,
+                threads=threads)
     except RunsFailed as e:
         report.failures = list(e.failures.values())
     wanted = {run_name(c): c for c in plan.configs}

@@ -66,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
                        "runs on this machine); default: a local Ray started for this command")
     scale.add_argument("--gpus-per-run", type=float, default=None, help="Ray: GPUs each run holds, a fraction "
                        "shares one (default: 1 with --device cuda, else 0)")
+    scale.add_argument("--threads", type=int, default=1, help="torch threads per run: a speed option, the runs "
+                       "are the same at any count (default: 1; keep jobs x threads <= cores)")
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
 
@@ -208,7 +210,7 @@ def _report_failures(failures, out: Path) -> int:
 def _scale(args) -> dict:
     """The executor and device options that compare and benchmark share."""
     return dict(executor=args.executor, ray_address=args.ray_address, gpus_per_run=args.gpus_per_run,
-                device=args.device, checkpoint_dir=args.checkpoint_dir)
+                device=args.device, checkpoint_dir=args.checkpoint_dir, threads=args.threads)
 
 
 def _shard(text: str) -> tuple[int, int]:

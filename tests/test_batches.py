@@ -107,3 +107,20 @@ def test_load_runs_skips_a_corrupt_run_only_when_asked(tmp_path):
         lsrl_lab.load_runs(tmp_path)
     with pytest.warns(RuntimeWarning, match="skipped: run folder .*bad"):
         assert len(lsrl_lab.load_runs(tmp_path, strict=False)) == 1
+
+
+def test_threads_reach_every_run_and_bad_counts_are_refused(tmp_path, monkeypatch):
+    """--threads is each run's torch threads (a speed option: test_devices pins that a run is the same at
+    1 and 2); compare hands it to every train call, and refuses a bad count before any run starts."""
+    import lsrl_lab.batch as batch
+
+    seen = []
+    real_train = batch.train
+    monkeypatch.setattr(batch, "train", lambda *a, **k: seen.append(k["torch_threads"]) or real_train(*a, **k))
+    cfgs = [lsrl_lab.make_config("gymic", c, preset="smoke", total_steps=200, learning_starts=100, eval_every=200,
+                                 eval_episodes=1) for c in ("none", "fix")]
+    batch.compare(cfgs, tmp_path / "two", jobs=1, threads=2, progress=False)
+    assert seen == [2, 2]
+    with pytest.raises(LsrlError, match="threads must be >= 1"):
+        batch.compare(cfgs, tmp_path / "bad", jobs=1, threads=0, progress=False)
+    assert seen == [2, 2] and not (tmp_path / "bad").exists()

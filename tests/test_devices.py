@@ -83,7 +83,7 @@ def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
         assert devices.keep_host_memory() is True
 
 
-@pytest.mark.parametrize("env", ["gymic", "atari:Pong"])
+@pytest.mark.parametrize("env", ["gymic", "atari:Pong", "mujoco:HalfCheetah"])
 def test_two_torch_threads_give_the_same_run_as_one(env):
     """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
     kernels split rows, not sums, so every switch, statistic and return is bit-identical."""
