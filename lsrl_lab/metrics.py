@@ -36,6 +36,7 @@ __all__ = [
     "sigma_sweep",
     "DEFAULT_SIGMAS",
     "last_fraction_mean",
+    "atari_reference",
     "welch_pvalues",
     "human_normalized_score",
     "atari_games",
@@ -358,13 +359,11 @@ def atari_games(benchmark_only: bool = True) -> list[str]:
     return [g for g, _, _, in_bench in _atari_table() if in_bench or not benchmark_only]
 
 
-def human_normalized_score(game: str, score):
-    """Human-normalised score ``(score - random) / (human - random)`` (protocol §4).
+def atari_reference(game: str) -> tuple[float, float]:
+    """The game's (random, human) reference scores, from ``lsrl_lab/data/atari_human_random.csv``.
 
-    Random and human reference scores come from ``lsrl_lab/data/atari_human_random.csv``. ``game`` is
-    matched case-insensitively with underscores ignored, so ``"montezuma_revenge"``,
-    ``"MontezumaRevenge"`` (ALE spelling) and ``"Pong"`` all work. ``score`` may be a number (a float
-    is returned) or array-like (an ndarray is returned). Unknown games raise ``ValueError``.
+    ``game`` is matched case-insensitively with underscores ignored, so ``"montezuma_revenge"``,
+    ``"MontezumaRevenge"`` (ALE spelling) and ``"Pong"`` all work. Unknown games raise ``ValueError``.
     """
     key = name_key(game)
     index = _atari_index()
@@ -372,7 +371,15 @@ def human_normalized_score(game: str, score):
         raise ValueError(
             f"unknown Atari game {game!r}; lsrl_lab.metrics.atari_games(benchmark_only=False) lists the known names"
         )
-    random_score, human_score = index[key]
+    return index[key]
+
+
+def human_normalized_score(game: str, score):
+    """Human-normalised score ``(score - random) / (human - random)`` (protocol §4), with the scores of
+    :func:`atari_reference`. ``score`` may be a number (a float is returned) or array-like (an ndarray
+    is returned). Unknown games raise ``ValueError``.
+    """
+    random_score, human_score = atari_reference(game)
     hns = (np.asarray(score, dtype=float) - random_score) / (human_score - random_score)
     return float(hns) if hns.ndim == 0 else hns
 

@@ -1,5 +1,5 @@
 # %% [markdown]
-# # 06 · From run folders to the paper's tables: RSI two ways, the σ sweep, no-log RSI, t-tests
+# # 06 · From run folders to the paper's tables: RSI two ways, the σ sweep, no-log RSI, t-tests, the findings
 #
 # Lesson 02 trained Rainbow on GYMIC under the six criteria and printed one RSI table. This lesson
 # takes that table apart. It starts from the run folders on disk, rebuilds every number of the
@@ -15,13 +15,16 @@
 # 3. explain why the paper's Atari RSIs are not on the same scale as its GYMIC and MuJoCo ones, and
 #    reproduce the paper's GYMIC row from its cost ratios;
 # 4. run the σ sweep (App. C.2) and the no-log variant (App. C.1) and say what each shows;
-# 5. compute and read the Welch t-test p-value matrix on switching costs.
+# 5. compute and read the Welch t-test p-value matrix on switching costs;
+# 6. set the paper's findings against the shipped runs of all three domains, and say where raw
+#    game scores and human-normalised ones give Atari's reward test different answers.
 #
 # **Prerequisites.** Lesson 01 (RSI, Eq. 2); lesson 02 (the GYMIC runs) helps but is not required.
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
 # default) read the runs this repository ships in `results/gymic/` — the paper's protocol, six
-# criteria × 3 seeds, trained once with this library — and take seconds; the criterion lab at the end
+# criteria × 3 seeds, trained once with this library — and, in section 6, the reduced runs of
+# `results/mujoco/` and `results/atari/`, and take seconds; the criterion lab at the end
 # trains your criterion for one seed under `quick` (about 3–5 min) and only plans it under `smoke`.
 # `paper` is an explicit opt-in: it retrains those 18 runs into `runs/lessons-gymic-paper/` (about
 # 25 minutes on a 2-core CPU; the cell before training prints an estimate for this machine) and runs
@@ -347,7 +350,131 @@ print("pairs NOT significantly different (p >= 0.05):", same or "none",
 #    Visitation's no-log RSI on GYMIC is 1 and not 0.
 
 # %% [markdown]
-# ## 6. A seventh criterion: the criterion lab
+# ## 6. The paper's findings, against the shipped runs of all three domains
+#
+# Everything so far read GYMIC. The repository ships three domains: `results/gymic/` (the paper's
+# protocol, complete), and the *reduced* MuJoCo and Atari runs of `results/mujoco/` and `results/atari/`
+# (preset `quick`: 100K env or agent steps on two tasks or games, against the paper's 1M MuJoCo and
+# 3M Atari steps on 6 tasks and 56 games). The reduced sets may still be growing: every print below
+# names the runs it read, and Table 1 averages only over tasks that hold every criterion.
+# `results/README.md` turns these prints into a verdict per finding — holds, does not hold, or cannot
+# be judged at this budget — with the reason.
+#
+# The paper's Table 1 is compared in the convention each of its rows used (section 2): Ĉ = K − warm-up
+# for GYMIC and MuJoCo, Ĉ = the None run's cost (per update) for Atari.
+
+# %%
+PAPER_ROWS = {"gymic": {"feature": 9.63, "policy": 4.16, "info": 8.88, "visitation": 0.0, "fix": 6.91},
+              "atari": {"feature": 3.61, "policy": 2.82, "info": 2.11, "visitation": 1.81, "fix": 3.15},
+              "mujoco": {"feature": 8.20, "policy": 3.45, "info": 4.83, "visitation": 1.92, "fix": 6.91}}
+PAPER_KEY = {"gymic": "rsi_env_steps", "atari": "rsi", "mujoco": "rsi_env_steps"}
+report_dir = Path(tempfile.mkdtemp(prefix="lsrl-06-report-"))
+shipped = {}    # domain -> (its shipped runs, their report)
+for domain in PAPER_ROWS:
+    folder = lsrl_lab.criterion_lab.shipped_results(domain)
+    if folder.is_dir() and lsrl_lab.runs.load_runs(folder):
+        shipped[domain] = (lsrl_lab.runs.load_runs(folder),
+                           lsrl_lab.report(folder, out=report_dir / domain, figures=False).domains[domain])
+fig, axes = plt.subplots(1, len(shipped), figsize=(4.2 * len(shipped), 3.6), squeeze=False)
+for ax, (domain, (runs, d)) in zip(axes[0], shipped.items()):
+    ours = {r["criterion"]: r[PAPER_KEY[domain]] for r in d.rows}
+    names = list(PAPER_ROWS[domain])
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, [PAPER_ROWS[domain][c] for c in names], 0.4, color="0.75", label="paper, Table 1")
+    ax.bar(x + 0.2, [ours.get(c, 0.0) for c in names], 0.4, color=[lsrl_lab.criteria.get(c).color for c in names],
+           label="these runs")
+    for i, c in enumerate(names):
+        if c not in ours:   # not yet on a task that holds every criterion
+            ax.text(i + 0.2, 0.1, "not yet", rotation=90, ha="center", va="bottom", fontsize=7)
+    ax.set(xticks=x, xticklabels=names)
+    ax.set_title(f"{domain} ({lsrl_lab.reporting.budget_of(runs, short=True)})", fontsize=9)
+    ax.tick_params(axis="x", rotation=45)
+    ax.grid(axis="y", alpha=0.3)
+    print(f"== {domain} ({d.budget})\n   runs: {lsrl_lab.reporting.coverage(runs)}"
+          + (f"\n   Table 1 leaves out, as incomplete: {d.left_out}" if d.left_out else ""))
+    print(f"   {'criterion':<11} {'paper':>6} {'these runs':>11}")
+    for c in names:
+        if c in ours:
+            print(f"   {c:<11} {PAPER_ROWS[domain][c]:>6.2f} {ours[c]:>11.2f}")
+    missing = [c for c in PAPER_ROWS[domain] if c not in ours]
+    if missing:
+        print(f"   not shipped yet on a complete task: {', '.join(missing)}")
+axes[0][0].set_ylabel("domain-average RSI (σ_RSI = 0.2)")
+axes[0][0].legend(fontsize=8)
+fig.suptitle("Table 1, the paper's row next to the shipped runs' (same Ĉ convention per domain)")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# Three of the paper's claims can be checked mechanically on any set of runs: which criterion has the
+# best RSI (the paper: Feature, in every domain), which has the lowest switching cost (the paper, of
+# MuJoCo: Feature), and which pairs of criteria the Welch t-test cannot separate (the paper: only
+# None–Visitation on GYMIC, no pair on Atari or MuJoCo).
+
+# %%
+for domain, (runs, d) in shipped.items():
+    adaptive = [r for r in d.rows if r["criterion"] != "none"]   # Table 1 ranks these five
+    if not adaptive:
+        print(f"== {domain}: no criterion but None on a complete task yet")
+        continue
+    best = max(adaptive, key=lambda r: r[PAPER_KEY[domain]])
+    lowest = min(adaptive, key=lambda r: r["cost_vs_reference"])
+    print(f"== {domain}: best RSI {best['criterion']} ({best[PAPER_KEY[domain]]:.2f}); lowest cost "
+          f"{lowest['criterion']} ({lowest['cost_vs_reference']:.3g} of None's)")
+    if "ttest" in d.tables:
+        head, *body = d.tables["ttest"]
+        same = [f"{a[0]}–{b}" for i, a in enumerate(body) for j, b in enumerate(head[1:]) if i < j and float(a[j + 1]) >= 0.05]
+        print(f"   pairs with no significant cost difference (p >= 0.05): {', '.join(same) or 'none'}")
+    else:
+        print("   t-tests: not yet (a criterion has fewer than 2 runs)")
+
+# %% [markdown]
+# ### Raw scores or human-normalised? The Atari reward test
+#
+# RSI's indicator 1[R_J > (1 − sign(R̂)σ) R̂] is not invariant to a shift of the score, and HNS
+# shifts it: s ↦ (s − random)/(human − random), with each game's random and human scores
+# (`metrics.human_normalized_score`). On the raw scale the band below None is 20% of None's score;
+# on HNS it is 20% of None's distance from random play. The paper does not say which scale its Atari
+# RSI used; the library's default is raw (`score="raw"|"hns"`). Both, per game and criterion, on the
+# shipped Atari runs, with None's threshold on each scale written in raw points:
+
+# %%
+atari_runs = lsrl_lab.runs.load_runs(lsrl_lab.criterion_lab.shipped_results("atari"))
+print(f"shipped Atari runs: {lsrl_lab.reporting.coverage(atari_runs)}")
+for game, runs in lsrl_lab.results.group_by_env(atari_runs).items():
+    name = game.partition(":")[2]
+    means = {c: float(np.mean([r.final_reward for r in runs if r.config.criterion == c]))
+             for c in CRITERIA if any(r.config.criterion == c for r in runs)}
+    if "none" not in means or len(means) < 2:
+        print(f"{name}: only {', '.join(means)} shipped so far; the comparison needs None and another criterion")
+        continue
+    thr = {"raw": (1 - np.sign(means["none"]) * 0.2) * means["none"]}
+    lo, hi = metrics.atari_reference(name)
+    h_hat = float(metrics.human_normalized_score(name, means["none"]))
+    thr["hns"] = lo + (1 - np.sign(h_hat) * 0.2) * h_hat * (hi - lo)
+    print(f"{name}: None's R {means['none']:.2f}; a criterion passes above {thr['raw']:.2f} (raw) or "
+          f"{thr['hns']:.2f} (HNS, random {lo}, human {hi})")
+    print(f"{name}: {'criterion':<11} {'R raw':>7} {'passes raw':>10} {'R in HNS':>9} {'passes HNS':>10}")
+    for c, raw in means.items():
+        passes = {}
+        for scale, f in (("raw", lambda v: v), ("hns", lambda v: float(metrics.human_normalized_score(name, v)))):
+            r_hat = f(means["none"])
+            passes[scale] = f(raw) > (1 - np.sign(r_hat) * 0.2) * r_hat
+        print(f"{'':<{len(name) + 2}}{c:<11} {raw:>7.2f} {str(passes['raw']):>10} "
+              f"{metrics.human_normalized_score(name, raw):>9.4f} {str(passes['hns']):>10}")
+for scale in ("raw", "hns"):
+    rows_scale = lsrl_lab.report(lsrl_lab.criterion_lab.shipped_results("atari"), out=report_dir / f"atari-{scale}",
+                                 score=scale, figures=False).domains["atari"].rows
+    print(f"Table 1, Atari, score={scale!r}: " + ", ".join(f"{r['criterion']} {r['rsi']:.2f}" for r in rows_scale))
+
+# %% [markdown]
+# None always passes its own test. Where None plays far above random the two bands are alike; where
+# it plays near random — every game at 100K agent steps, Pong losing every point — the HNS band
+# shrinks to a fraction of a point while the raw band stays 20% of the score, so a criterion can pass
+# on one scale and fail on the other. That is why the scale must be stated beside every Atari RSI.
+
+# %% [markdown]
+# ## 7. A seventh criterion: the criterion lab
 #
 # Everything above is the paper's six criteria. The lab places one of *yours* in the same row without
 # retraining the shipped runs: `lsrl_lab.lab(MyCriterion, domain="gymic")` (or `lsrl-lab lab

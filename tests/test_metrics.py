@@ -12,6 +12,7 @@ from lsrl_lab import metrics
 from lsrl_lab.metrics import (
     DEFAULT_SIGMAS,
     atari_games,
+    atari_reference,
     domain_average,
     human_normalized_score,
     last_fraction_mean,
@@ -289,6 +290,9 @@ def test_hns_hand_values():
     arr = human_normalized_score("UpNDown", [707.2, 9896.1])
     np.testing.assert_allclose(arr, [0.0, 1.0])
     assert isinstance(human_normalized_score("alien", 1000), float)
+    assert atari_reference("Pong") == (-17.95, 15.46) and atari_reference("ms_pacman") == (197.80, 15375.05)
+    with pytest.raises(ValueError, match="unknown Atari game 'Pongg'"):
+        atari_reference("Pongg")
 
 
 def test_hns_summary_mean_and_median():
