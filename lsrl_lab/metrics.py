@@ -36,6 +36,7 @@ __all__ = [
     "sigma_sweep",
     "DEFAULT_SIGMAS",
     "last_fraction_mean",
+    "fluctuation",
     "atari_reference",
     "welch_pvalues",
     "human_normalized_score",
@@ -273,6 +274,21 @@ def last_fraction_mean(
         latest = np.flatnonzero(st == st.max())[-1]
         return float(va[latest])
     return float(va[in_window].mean())
+
+
+def fluctuation(values: Sequence[float]) -> float:
+    """Mean absolute change between consecutive evaluations, mean |R_{k+1} - R_k|, in return units.
+
+    The paper judges "training fluctuations" by eye from its curves (Sec. 5.3, MuJoCo: the policy
+    criterion "produces the most unstable training", FIX_n has "less training fluctuations"); this is
+    the library's number for it (docs/protocol.md §5), not the paper's. It needs at least two points.
+    """
+    va = np.asarray(values, dtype=float)
+    if va.ndim != 1 or va.size < 2:
+        raise ValueError(f"fluctuation needs a 1-D curve of at least 2 evaluations, got shape {va.shape}")
+    if not np.all(np.isfinite(va)):
+        raise ValueError("values must be finite")
+    return float(np.abs(np.diff(va)).mean())
 
 
 # --------------------------------------------------------------------------------------------------

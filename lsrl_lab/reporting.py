@@ -5,6 +5,7 @@ Per domain (the runs are grouped by domain, whatever folders they came from):
 - Table 1's row: the domain-average RSI of each criterion (Eq. 2) under both conventions for C-hat
   (the None run's cost; K minus the warm-up), and the no-log form of App. C.1 under both;
 - Tables 2/3 style: each task's seed-mean reward R (last 10%) and switching cost C, with their spread;
+- how much each criterion's evaluation curve fluctuates (mean |change| between evaluations, vs None's);
 - the sigma sweep of App. C.2 (domain-average RSI for sigma_RSI = 0 ... 0.9);
 - the matrix of Welch t-test p-values on switching costs, pooled over tasks and seeds (Sec. 5.2);
 - the figures: Fig. 1 (GYMIC), Fig. 3 and the Fig. 4 grid (Atari), the Fig. 5 grid (MuJoCo).
@@ -149,6 +150,25 @@ def _per_task(runs: list[RunResult]) -> list[list]:
     return table
 
 
+def _fluctuation(runs: list[RunResult]) -> list[list]:
+    """Per task and criterion: the seed mean of each run's mean |R_{k+1} - R_k| (metrics.fluctuation;
+    protocol §5), its spread, and its ratio to None's on the same task."""
+    table = [["task", "criterion", "seeds", "evaluations", "mean |change| between evaluations", "vs None"]]
+    names = _ordered({r.config.criterion for r in runs})
+    for env, env_runs in group_by_env(runs).items():
+        per = {n: np.array([metrics.fluctuation(r.eval_curve[:, 1]) for r in env_runs if r.config.criterion == n])
+               for n in names}
+        ref = float(per["none"].mean()) if len(per.get("none", [])) else float("nan")
+        for n in names:
+            if not len(per[n]):
+                continue
+            evals = sorted({len(r.eval_curve) for r in env_runs if r.config.criterion == n})
+            ratio = f"{per[n].mean() / ref:.2f}" if ref > 0 else "-"
+            table.append([env.partition(":")[2] or env, n, len(per[n]), "/".join(map(str, evals)),
+                          f"{per[n].mean():.2f} ± {per[n].std():.2f}", ratio])
+    return table
+
+
 def _table1_runs(runs: list[RunResult]) -> tuple[list[RunResult], str]:
     """The runs Table 1 can average over, and what is left out: the tasks holding every criterion of the
     domain's runs; if no task holds them all, every task with the criteria they all share."""
@@ -244,7 +264,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         averaged, left_out = _table1_runs(rs)
         rows, table1 = _table1(averaged, score if domain == "atari" else "raw")
         d = DomainReport(domain, budget, rows, left_out=left_out)
-        d.tables = {"table1": table1, "per_task": _per_task(rs),
+        d.tables = {"table1": table1, "per_task": _per_task(rs), "fluctuation": _fluctuation(rs),
                     "sigma_sweep": _sigma_sweep(averaged, score if domain == "atari" else "raw", sigmas)}
         ttest = _ttests(rs)
         if ttest is not None:

@@ -14,6 +14,7 @@ from lsrl_lab.metrics import (
     atari_games,
     atari_reference,
     domain_average,
+    fluctuation,
     human_normalized_score,
     last_fraction_mean,
     rsi,
@@ -329,3 +330,13 @@ def test_atari_games_56_benchmark():
 def test_docstring_examples():
     failures, _ = doctest.testmod(metrics)
     assert failures == 0
+
+
+def test_fluctuation_is_the_mean_absolute_change_between_evaluations():
+    assert fluctuation([0.0, 10.0, 4.0, 4.0]) == pytest.approx((10 + 6 + 0) / 3)
+    assert fluctuation([5.0, 5.0]) == 0.0
+    assert fluctuation([1.0, -2.0]) == 3.0                       # a drop counts as much as a rise
+    assert fluctuation(np.arange(10.0)) == fluctuation(np.arange(10.0) + 1e6)   # shift-invariant
+    for bad in ([1.0], [[1.0, 2.0]], [1.0, np.nan]):
+        with pytest.raises(ValueError):
+            fluctuation(bad)

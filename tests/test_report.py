@@ -72,7 +72,14 @@ def test_report_tables_carry_the_library_numbers_and_every_file_is_written(shipp
                            log=False)
     assert float(table[2][3]) == pytest.approx(expected, rel=1e-3)  # the no-log RSI by hand, from Eq. 2
     names = {p.name for p in (tmp_path / "rep").iterdir()}
-    for stem in ("table1", "per_task", "sigma_sweep", "ttest"):
+    flu = [line.split(",") for line in (tmp_path / "rep" / "gymic_fluctuation.csv").read_text().splitlines()]
+    by_hand = {c: np.mean([metrics.fluctuation(r.eval_curve[:, 1]) for r in runs if r.config.criterion == c])
+               for c in ("none", "fix")}
+    assert [row[1] for row in flu[1:]] == ["none", "fix"]
+    for row in flu[1:]:
+        assert float(row[4].split(" ± ")[0]) == pytest.approx(by_hand[row[1]], abs=0.005)
+        assert row[5] == ("-" if by_hand["none"] == 0 else f"{by_hand[row[1]] / by_hand['none']:.2f}")
+    for stem in ("table1", "per_task", "fluctuation", "sigma_sweep", "ttest"):
         assert {f"gymic_{stem}.md", f"gymic_{stem}.csv"} <= names
     assert "fig1_gymic.png" in names
     sweep = (tmp_path / "rep" / "gymic_sigma_sweep.csv").read_text().splitlines()
