@@ -32,7 +32,7 @@ from .errors import LsrlError
 from .results import domain_table, format_domain_table, group_by_env, summarize_domain
 from .runs import RunResult, load_runs
 
-__all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table"]
+__all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table", "fluctuation_table"]
 
 FIGURES = {"gymic": ("fig1_gymic.png",), "atari": ("fig3_atari.png", "fig4_atari.png"), "mujoco": ("fig5_mujoco.png",)}
 
@@ -189,6 +189,11 @@ def _table1_runs(runs: list[RunResult]) -> tuple[list[RunResult], str]:
 def task_table(runs: list[RunResult]) -> str:
     """The Tables 2/3-style per-task table as Markdown; unlike Table 1 it needs no complete set of criteria."""
     return _markdown(_per_task(runs))
+
+
+def fluctuation_table(runs: list[RunResult]) -> str:
+    """The fluctuation table (protocol §5) as Markdown; like the per-task table it needs no complete set."""
+    return _markdown(_fluctuation(runs))
 
 
 def _sigma_sweep(runs: list[RunResult], score: str, sigmas: Sequence[float]) -> list[list]:

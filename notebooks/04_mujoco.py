@@ -705,11 +705,14 @@ fig = plots.plot_grid(shipped, ncols=3, title=f"Fig. 5 from the shipped runs ({s
                                               f"{lsrl_lab.reporting.coverage(shipped)}")
 plt.show()
 print(lsrl_lab.reporting.task_table(shipped))
+print("\nHow much each criterion's evaluation curve moves between evaluations (protocol §5; the paper judges "
+      "this by eye):\n" + lsrl_lab.reporting.fluctuation_table(shipped))
 
 # %% [markdown]
 # At 100K env steps (a fifteenth of a paper run, 95K of them learning) the reward curves are the
 # start of learning and the costs are those of 1,900 updates. Whatever the budget, None's cost is
-# one switch per 50 env steps after the warm-up and FIX_n's a staircase below it.
+# one switch per 50 env steps after the warm-up and FIX_n's a staircase below it. The fluctuation is
+# in return units, so a run that learns less also moves less: read it next to R, not alone.
 #
 # Next, the same figure from the runs this notebook trained, at your budget. In smoke mode it has one
 # task and 2K env steps: its reward curves are noise; the costs show each criterion's mechanics only.
@@ -732,8 +735,8 @@ plt.show()
 
 # %%
 def fluctuation(runs):
-    """Mean |change| of the evaluation return between consecutive evaluations, averaged over seeds."""
-    return float(np.mean([np.mean(np.abs(np.diff(r.eval_curve[:, 1]))) for r in runs]))
+    """metrics.fluctuation (mean |change| between consecutive evaluations), averaged over seeds."""
+    return float(np.mean([metrics.fluctuation(r.eval_curve[:, 1]) for r in runs]))
 
 
 for e in ENVS:
