@@ -27,9 +27,12 @@ def color_of(result) -> str | None:
 
 
 def _group(results, key=label) -> dict[str, list]:
+    """Runs grouped by `key`; grouped by criterion label, in the paper's order (legends and tables)."""
     groups: dict[str, list] = {}
     for r in results:
         groups.setdefault(key(r), []).append(r)
+    if key is label:
+        groups = dict(sorted(groups.items(), key=lambda g: criteria.get(g[1][0].config.criterion).order))
     return groups
 
 
@@ -120,8 +123,13 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     for j in range(len(envs), nrows * ncols):
         axes[2 * (j // ncols), j % ncols].axis("off")
         axes[2 * (j // ncols) + 1, j % ncols].axis("off")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=9, frameon=False)
+    shown = {}  # the lines of every panel, not only the first one's (a benchmark under way may lack some)
+    for i in range(len(envs)):
+        for handle, name in zip(*axes[2 * (i // ncols), i % ncols].get_legend_handles_labels()):
+            shown.setdefault(name, handle)
+    order = {label(r): criteria.get(r.config.criterion).order for r in results}
+    names = sorted(shown, key=lambda n: order.get(n, float("inf")))
+    fig.legend([shown[n] for n in names], names, loc="lower center", ncol=6, fontsize=9, frameon=False)
     if title:
         fig.suptitle(title)
     return _finish(fig, path, rect=(0, 0.04, 1, 1))  # room for the shared legend below

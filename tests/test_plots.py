@@ -71,6 +71,17 @@ def test_figures_are_drawn(atari_runs, tmp_path):
     assert len(fig.axes[0].get_lines()) == 4  # raw and smoothed, for both series
 
 
+def test_the_grid_legend_names_every_criterion_of_any_panel_in_the_papers_order(atari_runs):
+    """A benchmark under way: the first panel lacks criteria another has, and the runs load
+    alphabetically; the shared legend still lists them all, None first, as the paper orders them."""
+    runs = [_run("atari:Breakout", "fix", [(0, 2.0), (100, 3.0)], [50, 100])] + [
+        r for r in atari_runs if not (r.config.env == "atari:Breakout" and r.config.criterion == "feature")]
+    fig = plots.plot_grid(runs, envs=["atari:Breakout", "atari:Pong"], ncols=2)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["None", "FIX_100", "Feature"]
+    colors = {t.get_text(): h.get_color() for t, h in zip(fig.legends[0].get_texts(), fig.legends[0].legend_handles)}
+    assert colors["Feature"] == plots.color_of(next(r for r in runs if r.config.criterion == "feature"))
+
+
 def test_domain_table_reports_hns_for_atari(atari_runs):
     from lsrl_lab.results import format_domain_table, summarize_domain
     rows = {r["criterion"]: r for r in summarize_domain(atari_runs)}
