@@ -99,7 +99,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     Checkpoints go to checkpoint_dir/<run name> (default: out_dir/.checkpoints/<run name>); on a cluster
     that folder must be shared storage. `device` is where each run's networks live (see `devices`).
     `threads` is each run's torch threads: it changes the speed, not the run (a fixed seed gives the
-    same numbers at any count); give jobs x threads <= the cores.
+    same numbers at 1 and 2 threads, tests/test_devices.py); give jobs x threads <= the cores.
     """
     require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
     require(is_count(threads), f"threads must be >= 1, got {threads!r} (torch threads per run, e.g. --threads 2)")

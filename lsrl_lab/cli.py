@@ -67,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     scale.add_argument("--gpus-per-run", type=float, default=None, help="Ray: GPUs each run holds, a fraction "
                        "shares one (default: 1 with --device cuda, else 0)")
     scale.add_argument("--threads", type=int, default=1, help="torch threads per run: a speed option, the runs "
-                       "are the same at any count (default: 1; keep jobs x threads <= cores)")
+                       "are the same at 1 and 2 (default: 1; keep jobs x threads <= cores)")
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
 

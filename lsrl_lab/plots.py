@@ -27,7 +27,7 @@ def color_of(result) -> str | None:
 
 
 def _group(results, key=label) -> dict[str, list]:
-    """Runs grouped by `key`; grouped by criterion label, in the paper's order (legends and tables)."""
+    """Runs grouped by `key`; grouped by criterion label, in the paper's order (for the legends)."""
     groups: dict[str, list] = {}
     for r in results:
         groups.setdefault(key(r), []).append(r)
@@ -110,12 +110,15 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     nrows = -(-len(envs) // ncols)
     fig, axes = plt.subplots(2 * nrows, ncols, figsize=(3.6 * ncols, 4.6 * nrows), squeeze=False,
                              gridspec_kw={"height_ratios": [3, 2] * nrows})
+    # one colour per criterion across the panels (one a criterion class leaves open: the next of the
+    # cycle), and a legend naming every criterion of any panel: a benchmark under way may lack some
+    shown = _group(r for r in results if r.config.env in envs)
+    colors = {name: color_of(runs[0]) or f"C{k}" for k, (name, runs) in enumerate(shown.items())}
     for i, env in enumerate(envs):
         top, bottom = axes[2 * (i // ncols), i % ncols], axes[2 * (i // ncols) + 1, i % ncols]
         for name, runs in _group(by_env[env]).items():
-            color = color_of(runs[0])
-            _draw_reward(top, runs, color, name)
-            _draw_cost(bottom, runs, color, name)
+            _draw_reward(top, runs, colors[name], name)
+            _draw_cost(bottom, runs, colors[name], name)
         _style_pair(top, bottom, ylabel="return" if i % ncols == 0 else "", legend=False)
         if i % ncols:
             bottom.set_ylabel("")
@@ -123,13 +126,8 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     for j in range(len(envs), nrows * ncols):
         axes[2 * (j // ncols), j % ncols].axis("off")
         axes[2 * (j // ncols) + 1, j % ncols].axis("off")
-    shown = {}  # the lines of every panel, not only the first one's (a benchmark under way may lack some)
-    for i in range(len(envs)):
-        for handle, name in zip(*axes[2 * (i // ncols), i % ncols].get_legend_handles_labels()):
-            shown.setdefault(name, handle)
-    order = {label(r): criteria.get(r.config.criterion).order for r in results}
-    names = sorted(shown, key=lambda n: order.get(n, float("inf")))
-    fig.legend([shown[n] for n in names], names, loc="lower center", ncol=6, fontsize=9, frameon=False)
+    fig.legend([plt.Line2D([], [], color=c) for c in colors.values()], list(colors), loc="lower center",
+               ncol=6, fontsize=9, frameon=False)
     if title:
         fig.suptitle(title)
     return _finish(fig, path, rect=(0, 0.04, 1, 1))  # room for the shared legend below

@@ -152,17 +152,21 @@ def _per_task(runs: list[RunResult]) -> list[list]:
 
 def _fluctuation(runs: list[RunResult]) -> list[list]:
     """Per task and criterion: the seed mean of each run's mean |R_{k+1} - R_k| (metrics.fluctuation;
-    protocol §5), its spread, and its ratio to None's on the same task."""
+    protocol §5), its spread, and its ratio to None's on the same task; runs with a single evaluation
+    have no change to measure and are left out (a criterion with no other run shows "-")."""
     table = [["task", "criterion", "seeds", "evaluations", "mean |change| between evaluations", "vs None"]]
     names = _ordered({r.config.criterion for r in runs})
     for env, env_runs in group_by_env(runs).items():
-        per = {n: np.array([metrics.fluctuation(r.eval_curve[:, 1]) for r in env_runs if r.config.criterion == n])
-               for n in names}
+        per = {n: np.array([metrics.fluctuation(r.eval_curve[:, 1]) for r in env_runs  # >= 2 evaluations
+                            if r.config.criterion == n and len(r.eval_curve) >= 2]) for n in names}
         ref = float(per["none"].mean()) if len(per.get("none", [])) else float("nan")
         for n in names:
-            if not len(per[n]):
-                continue
             evals = sorted({len(r.eval_curve) for r in env_runs if r.config.criterion == n})
+            if not evals:
+                continue
+            if not len(per[n]):
+                table.append([env.partition(":")[2] or env, n, 0, "/".join(map(str, evals)), "-", "-"])
+                continue
             ratio = f"{per[n].mean() / ref:.2f}" if ref > 0 else "-"
             table.append([env.partition(":")[2] or env, n, len(per[n]), "/".join(map(str, evals)),
                           f"{per[n].mean():.2f} ± {per[n].std():.2f}", ratio])
@@ -290,7 +294,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         else:
             names = ttest[0][1:]
             same = [f"{a}-{b}" for i, a in enumerate(names) for j, b in enumerate(names)
-                    if i < j and float(ttest[i + 1][j + 1]) > 0.05]
-            text += ["pairs with no significant cost difference (Welch p > 0.05): " + (", ".join(same) or "none")]
+                    if i < j and float(ttest[i + 1][j + 1]) >= 0.05]
+            text += ["pairs with no significant cost difference (Welch p >= 0.05): " + (", ".join(same) or "none")]
         text += [f"files: {', '.join(p.name for p in d.files)} in {out}", ""]
     return Report(out, domains, "\n".join(text).rstrip())

@@ -66,6 +66,7 @@ import numpy as np
 
 import lsrl_lab
 from lsrl_lab import metrics, plots
+from lsrl_lab.errors import LsrlError
 
 # %matplotlib inline
 
@@ -372,9 +373,11 @@ report_dir = Path(tempfile.mkdtemp(prefix="lsrl-06-report-"))
 shipped = {}    # domain -> (its shipped runs, their report)
 for domain in PAPER_ROWS:
     folder = lsrl_lab.criterion_lab.shipped_results(domain)
-    if folder.is_dir() and lsrl_lab.runs.load_runs(folder):
-        shipped[domain] = (lsrl_lab.runs.load_runs(folder),
-                           lsrl_lab.report(folder, out=report_dir / domain, figures=False).domains[domain])
+    runs = lsrl_lab.runs.load_runs(folder) if folder.is_dir() else []
+    try:
+        shipped[domain] = (runs, lsrl_lab.report(folder, out=report_dir / domain, figures=False).domains[domain])
+    except LsrlError as e:   # no runs yet, or a task whose None runs are still to come
+        print(f"{domain}: left out here ({e})")
 fig, axes = plt.subplots(1, len(shipped), figsize=(4.2 * len(shipped), 3.6), squeeze=False)
 for ax, (domain, (runs, d)) in zip(axes[0], shipped.items()):
     ours = {r["criterion"]: r[PAPER_KEY[domain]] for r in d.rows}
@@ -417,13 +420,16 @@ for domain, (runs, d) in shipped.items():
     if not adaptive:
         print(f"== {domain}: no criterion but None on a complete task yet")
         continue
-    best = max(adaptive, key=lambda r: r[PAPER_KEY[domain]])
+    top = max(r[PAPER_KEY[domain]] for r in adaptive)
+    best = [r["criterion"] for r in adaptive if r[PAPER_KEY[domain]] == top]
     lowest = min(adaptive, key=lambda r: r["cost_vs_reference"])
-    print(f"== {domain}: best RSI {best['criterion']} ({best[PAPER_KEY[domain]]:.2f}); lowest cost "
-          f"{lowest['criterion']} ({lowest['cost_vs_reference']:.3g} of None's)")
+    print(f"== {domain}: best RSI " + (f"{', '.join(best)} ({top:.2f})" if top > 0 else
+                                       "- none of them scores above 0 (the reward test fails or the cost is None's)")
+          + f"; lowest cost {lowest['criterion']} ({lowest['cost_vs_reference']:.3g} of None's)")
     if "ttest" in d.tables:
         head, *body = d.tables["ttest"]
-        same = [f"{a[0]}–{b}" for i, a in enumerate(body) for j, b in enumerate(head[1:]) if i < j and float(a[j + 1]) >= 0.05]
+        same = [f"{a[0]}–{b}" for i, a in enumerate(body) for j, b in enumerate(head[1:])
+                if i < j and float(a[j + 1]) >= 0.05]
         print(f"   pairs with no significant cost difference (p >= 0.05): {', '.join(same) or 'none'}")
     else:
         print("   t-tests: not yet (a criterion has fewer than 2 runs)")
@@ -439,36 +445,34 @@ for domain, (runs, d) in shipped.items():
 # shipped Atari runs, with None's threshold on each scale written in raw points:
 
 # %%
-atari_runs = lsrl_lab.runs.load_runs(lsrl_lab.criterion_lab.shipped_results("atari"))
-print(f"shipped Atari runs: {lsrl_lab.reporting.coverage(atari_runs)}")
-for game, runs in lsrl_lab.results.group_by_env(atari_runs).items():
+SIGMA = 0.2    # sigma_RSI of Table 1 (report's rows use it too)
+atari_runs = shipped["atari"][0] if "atari" in shipped else []
+print(f"shipped Atari runs: {lsrl_lab.reporting.coverage(atari_runs) if atari_runs else 'none yet'}")
+for game, runs in (lsrl_lab.results.group_by_env(atari_runs) if atari_runs else {}).items():
     name = game.partition(":")[2]
-    means = {c: float(np.mean([r.final_reward for r in runs if r.config.criterion == c]))
-             for c in CRITERIA if any(r.config.criterion == c for r in runs)}
-    if "none" not in means or len(means) < 2:
-        print(f"{name}: only {', '.join(means)} shipped so far; the comparison needs None and another criterion")
+    raw = {c: float(np.mean([r.final_reward for r in runs if r.config.criterion == c]))
+           for c in CRITERIA if any(r.config.criterion == c for r in runs)}
+    if "none" not in raw or len(raw) < 2:
+        print(f"{name}: only {', '.join(raw)} shipped so far; the comparison needs None and another criterion")
         continue
-    thr = {"raw": (1 - np.sign(means["none"]) * 0.2) * means["none"]}
+    scores = {"raw": raw, "hns": {c: float(metrics.human_normalized_score(name, v)) for c, v in raw.items()}}
+    threshold = {s: (1 - np.sign(v["none"]) * SIGMA) * v["none"] for s, v in scores.items()}   # Eq. 2's test
     lo, hi = metrics.atari_reference(name)
-    h_hat = float(metrics.human_normalized_score(name, means["none"]))
-    thr["hns"] = lo + (1 - np.sign(h_hat) * 0.2) * h_hat * (hi - lo)
-    print(f"{name}: None's R {means['none']:.2f}; a criterion passes above {thr['raw']:.2f} (raw) or "
-          f"{thr['hns']:.2f} (HNS, random {lo}, human {hi})")
-    print(f"{name}: {'criterion':<11} {'R raw':>7} {'passes raw':>10} {'R in HNS':>9} {'passes HNS':>10}")
-    for c, raw in means.items():
-        passes = {}
-        for scale, f in (("raw", lambda v: v), ("hns", lambda v: float(metrics.human_normalized_score(name, v)))):
-            r_hat = f(means["none"])
-            passes[scale] = f(raw) > (1 - np.sign(r_hat) * 0.2) * r_hat
-        print(f"{'':<{len(name) + 2}}{c:<11} {raw:>7.2f} {str(passes['raw']):>10} "
-              f"{metrics.human_normalized_score(name, raw):>9.4f} {str(passes['hns']):>10}")
-for scale in ("raw", "hns"):
-    rows_scale = lsrl_lab.report(lsrl_lab.criterion_lab.shipped_results("atari"), out=report_dir / f"atari-{scale}",
-                                 score=scale, figures=False).domains["atari"].rows
-    print(f"Table 1, Atari, score={scale!r}: " + ", ".join(f"{r['criterion']} {r['rsi']:.2f}" for r in rows_scale))
+    print(f"{name}: None's R {raw['none']:.2f}; a criterion passes above {threshold['raw']:.2f} (raw) or above "
+          f"{lo + threshold['hns'] * (hi - lo):.2f} raw points (HNS {threshold['hns']:.4f}; random {lo}, human {hi})")
+    print(f"{'':<{len(name) + 2}}{'criterion':<11} {'R raw':>7} {'passes raw':>10} {'R in HNS':>9} {'passes HNS':>10}")
+    for c in raw:
+        print(f"{'':<{len(name) + 2}}{c:<11} {raw[c]:>7.2f} {str(raw[c] > threshold['raw']):>10} "
+              f"{scores['hns'][c]:>9.4f} {str(scores['hns'][c] > threshold['hns']):>10}")
+if atari_runs:
+    for scale in ("raw", "hns"):
+        rows_scale = lsrl_lab.report(lsrl_lab.criterion_lab.shipped_results("atari"), out=report_dir / f"atari-{scale}",
+                                     score=scale, figures=False).domains["atari"].rows
+        print(f"Table 1, Atari, score={scale!r}: " + ", ".join(f"{r['criterion']} {r['rsi']:.2f}" for r in rows_scale))
 
 # %% [markdown]
-# None always passes its own test. Where None plays far above random the two bands are alike; where
+# None passes its own test (unless its score is exactly 0 on that scale: then the test asks for
+# R_J > 0, and None fails it too). Where None plays far above random the two bands are alike; where
 # it plays near random — every game at 100K agent steps, Pong losing every point — the HNS band
 # shrinks to a fraction of a point while the raw band stays 20% of the score, so a criterion can pass
 # on one scale and fail on the other. That is why the scale must be stated beside every Atari RSI.

@@ -80,6 +80,8 @@ def test_the_grid_legend_names_every_criterion_of_any_panel_in_the_papers_order(
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["None", "FIX_100", "Feature"]
     colors = {t.get_text(): h.get_color() for t, h in zip(fig.legends[0].get_texts(), fig.legends[0].legend_handles)}
     assert colors["Feature"] == plots.color_of(next(r for r in runs if r.config.criterion == "feature"))
+    pong_feature = next(ax for ax in fig.axes if ax.get_title() == "Pong").get_lines()[1]
+    assert pong_feature.get_label() == "Feature" and pong_feature.get_color() == colors["Feature"]
 
 
 def test_domain_table_reports_hns_for_atari(atari_runs):

@@ -191,6 +191,27 @@ def test_every_table_quoted_in_the_results_readme_is_what_report_prints(tmp_path
         assert len(fresh.domains["gymic"].rows) == 6 and "18 runs" in fresh.domains["gymic"].budget
 
 
+def test_the_fluctuation_table_by_hand_and_runs_with_one_evaluation():
+    """mean |change| between evaluations per run, averaged over seeds, against None's; a run with a
+    single evaluation (Atari's smoke preset) has no change to measure and is left out, not an error."""
+    from lsrl_lab.runs import RunResult
+
+    def run(criterion, seed, returns):
+        cfg = lsrl_lab.make_config("gymic", criterion, preset="smoke", seed=seed)
+        steps = np.arange(1, len(returns) + 1) * 100.0
+        return RunResult(config=cfg, switch_steps=np.zeros(0, np.int64), switch_forced=np.zeros(0, bool),
+                         switch_statistic=np.zeros(0), eval_curve=np.column_stack([steps, returns]),
+                         episode_returns=np.zeros((0, 2)), trace=np.zeros((0, 2)))
+
+    runs = [run("none", 0, [0.0, 4.0, 2.0]), run("none", 1, [1.0, 1.0, 3.0]),   # 3 and 1: mean 2 ± 1
+            run("fix", 0, [0.0, 6.0]), run("fix", 1, [5.0]),                     # 6 (seed 1 left out)
+            run("policy", 0, [7.0])]                                            # nothing to measure
+    assert lsrl_lab.reporting.fluctuation_table(runs).splitlines()[2:] == [
+        "| gymic | none | 2 | 3 | 2.00 ± 1.00 | 1.00 |",
+        "| gymic | fix | 1 | 1/2 | 6.00 ± 0.00 | 3.00 |",
+        "| gymic | policy | 0 | 1 | - | - |"]
+
+
 def test_coverage_and_task_table_describe_a_benchmark_still_under_way(shipped):
     """A figure drawn from part of a benchmark says what it rests on; the per-task table needs no full set."""
     runs = [r for r in lsrl_lab.runs.load_runs(shipped) if not (r.config.criterion == "fix" and r.config.seed == 1)]
