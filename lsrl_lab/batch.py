@@ -268,6 +268,8 @@ class BenchmarkReport:
     figures: list[Path] = field(default_factory=list)
     failures: list[dict] = field(default_factory=list)
     """One record (env, criterion, seed, error, traceback) per run of this shard that raised."""
+    note: str = ""
+    """Why a complete set has no table (its criteria lack None, RSI's reference)."""
 
     @property
     def complete(self) -> bool:
@@ -315,6 +317,10 @@ def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bo
     wanted = {run_name(c): c for c in plan.configs}
     report.results = [r for r in load_runs(plan.out, strict=False) if wanted.get(run_name(r.config)) == r.config]
     if not report.complete:
+        return report
+    if "none" not in {c.criterion for c in plan.configs}:  # a subset of the criteria, run on its own
+        report.note = (f"Table 1 needs the None runs (RSI's reference), which this command did not include: "
+                       f"`lsrl-lab report {plan.out}` tabulates every run there, or add none to --criteria")
         return report
     report.rows = summarize_domain(report.results)
     report.table = format_domain_table(report.rows)

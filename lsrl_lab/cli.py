@@ -239,6 +239,8 @@ def cmd_benchmark(args) -> int:
     elif not report.complete:
         print(f"{len(report.results)} of {len(plan.configs)} runs are finished in {plan.out}; "
               f"the table and figures come when all are")
+    elif report.note:
+        print(f"{len(report.results)} runs are finished in {plan.out}. {report.note}")
     else:
         print(report.table)
         print(f"figures and table in {plan.out}")

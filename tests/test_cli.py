@@ -73,3 +73,6 @@ def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkey
     assert table.splitlines()[2].split()[1:] == ["2", "1.0000", "0.00", "3.91"]
     assert (out / "grid_mujoco.png").stat().st_size > 10_000
     assert main(argv + ["--dry-run"]) == 0 and "of which 0 still to run" in capsys.readouterr().out
+    # a subset of the criteria without None (run on its own, e.g. one per core): no table, no error
+    assert main([a if a != "none,fix" else "fix" for a in argv]) == 0
+    assert "2 runs are finished" in (printed := capsys.readouterr().out) and "Table 1 needs the None runs" in printed
