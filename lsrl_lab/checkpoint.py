@@ -131,10 +131,15 @@ class Checkpoints:
         every: env steps between checkpoints (0: never).
         config: the run's config as a dict; a checkpoint made from another config is refused.
         keep_final: also checkpoint the last env step (what `train(keep_checkpoint=True)` keeps).
+        normalize: maps a checkpoint's stored config to the form of `config` before they are compared
+            (runs.py: read back as a Config, so that a field added to the library since, at its default,
+            does not refuse a checkpoint of the same settings, as run folders are read).
     """
 
-    def __init__(self, folder: str | os.PathLike, every: int, config: dict, keep_final: bool = False):
+    def __init__(self, folder: str | os.PathLike, every: int, config: dict, keep_final: bool = False,
+                 normalize=None):
         self.folder, self.every, self.config, self.keep_final = Path(folder), int(every), config, keep_final
+        self.normalize = normalize
         self.last_bytes = 0
 
     def due(self, step: int, total_steps: int) -> bool:
@@ -174,7 +179,13 @@ class Checkpoints:
                 errors.append(e)
                 warnings.warn(str(e), RuntimeWarning, stacklevel=2)
                 continue
-            if meta.get("config") != self.config:
+            theirs = meta.get("config")
+            if self.normalize is not None:
+                try:
+                    theirs = self.normalize(theirs)
+                except Exception:  # noqa: BLE001  (a config this library cannot read is another config)
+                    pass
+            if theirs != self.config:
                 raise CheckpointError(f"checkpoint {path} was made by another config than this run's; "
                                       f"resume with the same settings, or delete {self.folder} to start over")
             return int(meta["step"]), state

@@ -208,7 +208,8 @@ def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resu
     """The run's checkpoint folder, after refusing to replace an existing run or checkpoint silently."""
     folder = checkpoint_dir or (None if run_dir is None else checkpoint_folder(run_dir))
     checkpoints = None if folder is None else Checkpoints(folder, config.run.checkpoint_every, config.to_dict(),
-                                                          keep_final=keep_final)
+                                                          keep_final=keep_final,
+                                                          normalize=lambda d: Config.from_dict(d).to_dict())
     if resume or overwrite:
         if overwrite and checkpoints is not None:
             checkpoints.clear()

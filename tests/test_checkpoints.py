@@ -176,6 +176,32 @@ def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
         lsrl_lab.train(other, run_dir, progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
 
 
+def test_a_checkpoint_from_before_a_field_was_added_resumes_at_that_fields_default(tmp_path):
+    """A Rainbow field added to the library since the checkpoint was written (here `precision`, at its
+    default) does not make it "another config": it is read back as a run folder's config.json is, and
+    the resumed run equals an uninterrupted one. A stored value other than the default still refuses."""
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
+    reference = lsrl_lab.train(cfg, progress=False)
+    run_dir = tmp_path / run_name(cfg)
+    os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@700"
+    try:
+        with pytest.raises(RuntimeError, match="fault injected"):
+            lsrl_lab.train(cfg, run_dir, progress=False)
+    finally:
+        del os.environ["LSRL_FAULT"]
+    (path,) = Checkpoints(checkpoint_folder(run_dir), 300, cfg.to_dict()).files()
+    state, meta = checkpoint.load(path)
+    del meta["config"]["agent"]["precision"]                          # as an older library wrote it
+    checkpoint.save(path, state, meta)
+    resumed = lsrl_lab.train(cfg, run_dir, progress=False, resume=True)
+    assert_same_run(reference, resumed)
+    meta["config"]["agent"]["precision"] = "bf16"
+    path.parent.mkdir(parents=True)                                   # the finished run removed its folder
+    checkpoint.save(path, state, meta)
+    with pytest.raises(LsrlError, match="another config"):
+        lsrl_lab.train(cfg, tmp_path / "again", progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
+
+
 def test_compare_resume_continues_an_unfinished_run_from_its_checkpoint(tmp_path):
     from lsrl_lab.batch import RunsFailed
     configs = [lsrl_lab.make_config("gymic", c, preset="smoke", checkpoint_every=300) for c in ("none", "fix")]
