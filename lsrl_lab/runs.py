@@ -178,9 +178,10 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
                unit="step", disable=not progress, leave=False)
     try:
-        # numpy's BLAS (hashes, eigenvalues) gets the same thread budget as torch: its worker threads
-        # only spin on these small products and steal the core of a parallel run
-        with threadpool_limits(limits=torch_threads, user_api="blas"):
+        # numpy's BLAS (hashes, eigenvalues) keeps one thread whatever torch gets: on these small
+        # products its worker threads only spin, and steal the cores of torch's threads (a 2-thread Pong
+        # run went 4x slower with a second BLAS thread) or of a parallel run
+        with threadpool_limits(limits=1, user_api="blas"):
             out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
                            eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
