@@ -180,7 +180,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     try:
         # numpy's BLAS (hashes, eigenvalues) keeps one thread whatever torch gets: on these small
         # products its worker threads only spin, and steal the cores of torch's threads (a 2-thread Pong
-        # run went 4x slower with a second BLAS thread) or of a parallel run
+        # run under Visitation ran at 12 agent steps/s, a third of its CPU time in the kernel) or of a
+        # parallel run
         with threadpool_limits(limits=1, user_api="blas"):
             out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
