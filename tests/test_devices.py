@@ -92,3 +92,26 @@ def test_two_torch_threads_give_the_same_run_as_one(env):
     two = lsrl_lab.train(cfg, progress=False, torch_threads=2)
     assert len(one.switch_steps) > 0
     assert_same_run(one, two)
+
+
+def test_numpy_blas_keeps_one_thread_whatever_torch_gets(monkeypatch):
+    """torch_threads=2 gives torch two threads and numpy's BLAS one: a second BLAS worker only spins on
+    the loop's small products and steals a core from torch's threads."""
+    from threadpoolctl import threadpool_info
+
+    import lsrl_lab.runs as runs
+
+    seen = []
+    real = runs.run_loop
+
+    def spy(*args, **kwargs):
+        seen.append((torch.get_num_threads(), {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runs, "run_loop", spy)
+    cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=300, learning_starts=100, eval_every=300,
+                               eval_episodes=1)
+    lsrl_lab.train(cfg, progress=False, torch_threads=2)
+    if not seen[0][1]:
+        pytest.skip("threadpoolctl sees no BLAS library in this numpy")
+    assert seen == [(2, {1})]
