@@ -693,11 +693,11 @@ for c in CRITERIA[1:]:
 #
 # `plots.plot_grid` draws Fig. 5: for each task the deployed actor's evaluation return (top; mean ±
 # std over seeds) above the switching cost on a log scale (bottom). First from the runs this
-# repository ships (`results/mujoco/`: the reduced benchmark, 100K env steps per run where the paper
-# runs 1.5M; `results/README.md` says which runs are in, on which machine and when), whatever your
-# budget. The title says which criteria and seeds each task holds: the reduced benchmark is filled in
-# as its runs finish, so a criterion missing from a panel has not been run yet. `lsrl-lab report
-# results/mujoco` regenerates the figure and its tables from a clean clone.
+# repository ships (`results/mujoco/`: the reduced benchmark, Hopper and HalfCheetah × six criteria ×
+# 2 seeds, 100K env steps per run where the paper runs 1.5M), whatever your budget. The title says
+# which criteria and seeds each task holds. `results/README.md` gives the machine and the dates and
+# sets each of the paper's MuJoCo findings against these runs; `lsrl-lab report results/mujoco`
+# regenerates the figure and its tables from a clean clone.
 
 # %%
 shipped, shipped_budget = course.shipped_runs("mujoco")
