@@ -162,15 +162,20 @@ def test_an_existing_run_is_never_replaced_silently(tmp_path):
     assert_same_run(first, again)
 
 
-def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
-    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
-    run_dir = tmp_path / run_name(cfg)
-    os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@700"
+def _crash_at(cfg, run_dir, step: int) -> None:
+    """Train cfg into run_dir and let it die at env step `step` (runs.LSRL_FAULT), leaving its checkpoints."""
+    os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@{step}"
     try:
         with pytest.raises(RuntimeError, match="fault injected"):
             lsrl_lab.train(cfg, run_dir, progress=False)
     finally:
         del os.environ["LSRL_FAULT"]
+
+
+def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
+    run_dir = tmp_path / run_name(cfg)
+    _crash_at(cfg, run_dir, 700)
     other = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300, n=50)
     with pytest.raises(LsrlError, match="another config"):
         lsrl_lab.train(other, run_dir, progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
@@ -183,12 +188,7 @@ def test_a_checkpoint_from_before_a_field_was_added_resumes_at_that_fields_defau
     cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
     reference = lsrl_lab.train(cfg, progress=False)
     run_dir = tmp_path / run_name(cfg)
-    os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@700"
-    try:
-        with pytest.raises(RuntimeError, match="fault injected"):
-            lsrl_lab.train(cfg, run_dir, progress=False)
-    finally:
-        del os.environ["LSRL_FAULT"]
+    _crash_at(cfg, run_dir, 700)
     (path,) = Checkpoints(checkpoint_folder(run_dir), 300, cfg.to_dict()).files()
     state, meta = checkpoint.load(path)
     del meta["config"]["agent"]["precision"]                          # as an older library wrote it
