@@ -78,7 +78,7 @@ class RainbowConfig:
     """"fp32", or "bf16": the update's forward and backward passes under bfloat16 autocast (weights, Adam,
     the C51 projection and the loss stay float32; acting and the criteria stay float32). Faster on CPUs
     with AMX or AVX-512-BF16 and on GPUs; it changes the numbers, so no preset turns it on
-    (benchmarks/README.md gives its measured speed and effect on returns)."""
+    (benchmarks/README.md gives its measured speed; its effect on returns has not been measured)."""
     channels_last: bool = False
     """Nature CNN only: conv weights and inputs in channels-last (NHWC) layout, which oneDNN runs faster on
     CPUs. Not bit-identical to the default layout (round-off differs), so no preset turns it on."""
