@@ -51,6 +51,21 @@ def _finish(fig, path, rect=None):
     return fig
 
 
+def step_label(x, _pos=None) -> str:
+    """A step count as a tick label: 0, 500, 20K, 1.5M (full counts overlap on narrow panels)."""
+    for scale, suffix in ((1e6, "M"), (1e3, "K")):
+        if abs(x) >= scale:
+            return f"{x / scale:g}{suffix}"
+    return f"{x:g}"
+
+
+def _steps_axis(ax, xlabel=True):
+    from matplotlib.ticker import FuncFormatter
+    if xlabel:
+        ax.set_xlabel("env steps")
+    ax.xaxis.set_major_formatter(FuncFormatter(step_label))
+
+
 def _draw_reward(ax, runs, color, name):
     """Seed-mean (± std) evaluation curve of a group of runs."""
     steps = runs[0].eval_curve[:, 0]
@@ -73,9 +88,10 @@ def _style_pair(top, bottom, ylabel="evaluation return\n(deployed policy)", lege
     if legend:
         top.legend(fontsize=8, ncol=3)
     top.grid(alpha=0.3)
+    _steps_axis(top, xlabel=False)
     bottom.set_yscale("log")
     bottom.set_ylabel("switching cost")
-    bottom.set_xlabel("env steps")
+    _steps_axis(bottom)
     bottom.grid(alpha=0.3, which="both")
 
 
@@ -180,7 +196,7 @@ def plot_atari_summary(results, path=None, title: str | None = None):
     right.set_ylabel("switching cost / None's")
     right.set_yscale("log")
     for ax in (left, right):
-        ax.set_xlabel("env steps")
+        _steps_axis(ax)
         ax.grid(alpha=0.3, which="both")
     left.legend(fontsize=8, ncol=2)
     if title:
@@ -204,7 +220,7 @@ def plot_update_differences(record, path=None, title: str | None = None, smooth:
             kernel = np.ones(smooth) / smooth
             ax.plot(record.steps[smooth - 1:], np.convolve(values, kernel, mode="valid"), color=color,
                     label=f"{name} (mean of {smooth})")
-    ax.set_xlabel("env steps")
+    _steps_axis(ax)
     ax.set_ylabel("between successive online networks")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)

@@ -71,6 +71,15 @@ def test_figures_are_drawn(atari_runs, tmp_path):
     assert len(fig.axes[0].get_lines()) == 4  # raw and smoothed, for both series
 
 
+def test_step_axes_read_in_thousands_and_millions(atari_runs):
+    assert [plots.step_label(x) for x in (0, 500, 20_000, 100_000, 1_500_000, 3_000_000)] == \
+        ["0", "500", "20K", "100K", "1.5M", "3M"]
+    fig = plots.plot_grid(atari_runs, envs=["atari:Breakout", "atari:Pong"], ncols=2)
+    bottom = [ax for ax in fig.axes if ax.get_xlabel() == "env steps"]
+    assert len(bottom) == 2
+    assert {ax.xaxis.get_major_formatter()(50_000, 0) for ax in fig.axes} == {"50K"}  # reward panels too
+
+
 def test_the_grid_legend_names_every_criterion_of_any_panel_in_the_papers_order(atari_runs):
     """A benchmark under way: the first panel lacks criteria another has, and the runs load
     alphabetically; the shared legend still lists them all, None first, as the paper orders them."""
