@@ -898,9 +898,9 @@ print(lsrl_lab.reporting.task_table(shipped))
 # %% [markdown]
 # These are the runs this repository ships (`results/atari/`: the reduced benchmark, 100K agent steps
 # per run where the paper runs 3M; `results/README.md` says which runs are in, on which machine and
-# when). The first line says which criteria each game holds so far: the reduced benchmark is filled in
-# as its runs finish (an Atari run takes about an hour on one core), and a criterion absent from a
-# panel has not been run yet. `lsrl-lab report results/atari` regenerates these figures and tables
+# when). The first line says which criteria each game holds: all six on Pong and on Breakout (an
+# Atari run takes about an hour on one core; a criterion missing from a panel would be one not run
+# yet). `lsrl-lab report results/atari` regenerates these figures and tables
 # from a clean clone. At 100K agent steps Rainbow is at the very start of learning on Pong, so the
 # reward curves show how little 90K steps of learning buy; the costs already show each criterion's
 # mechanics (None one switch per update, i.e. per 4 agent steps after the warm-up).

@@ -356,8 +356,8 @@ print("pairs NOT significantly different (p >= 0.05):", same or "none",
 # Everything so far read GYMIC. The repository ships three domains: `results/gymic/` (the paper's
 # protocol, complete), and the *reduced* MuJoCo and Atari runs of `results/mujoco/` and `results/atari/`
 # (preset `quick`: 100K env or agent steps on two tasks or games, against the paper's 1M MuJoCo and
-# 3M Atari steps on 6 tasks and 56 games). The reduced sets may still be growing: every print below
-# names the runs it read, and Table 1 averages only over tasks that hold every criterion.
+# 3M Atari steps on 6 tasks and 56 games). Every print below names the runs it read, and Table 1
+# averages only over tasks that hold every criterion (every shipped task does).
 # `results/README.md` turns these prints into a verdict per finding — holds, does not hold, or cannot
 # be judged at this budget — with the reason.
 #
