@@ -432,13 +432,10 @@ def budget(default: str = "quick") -> str:
 
 def shipped_runs(domain: str) -> tuple[list, str]:
     """The runs this repository ships under results/<domain>, and their budget in a few words (for captions)."""
-    from .criterion_lab import shipped_results
     from .reporting import budget_of
     from .runs import load_runs
+    from .shipped import shipped_results
 
     folder = shipped_results(domain)
-    if not folder.is_dir():
-        raise LsrlError(f"no shipped results at {folder} (the repository's results/ folder holds them; "
-                        f"regenerate with `lsrl-lab benchmark --domain {domain}` as results/README.md says)")
     runs = load_runs(folder)
     return runs, budget_of(runs, short=True)

@@ -39,6 +39,14 @@ def test_committed_notebook_has_no_outputs(notebook):
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_notebook_names_its_kernel(notebook):
+    """JupyterLab opens a notebook without a kernelspec with a kernel picker instead of running it."""
+    spec = nbformat.read(notebook, as_version=4).metadata.get("kernelspec", {})
+    assert spec.get("name") == "python3" and spec.get("language") == "python", (
+        f"{notebook.name} names no python3 kernel; keep the .py's jupytext header and run `lsrl-lab exercises sync`")
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_first_code_cell_is_the_budget_cell(notebook):
     nb = nbformat.read(notebook, as_version=4)
     first = next(c for c in nb.cells if c.cell_type == "code")
