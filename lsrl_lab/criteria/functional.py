@@ -51,9 +51,17 @@ def is_power_of(count: int, eta: int = 2) -> bool:
     return count == 1
 
 
-def min_eigenvalue(matrix: np.ndarray) -> float:
-    """lambda_min of a symmetric matrix by the symmetric eigen-solver (Sec. 4.4, info criterion)."""
-    return float(np.linalg.eigvalsh(matrix)[0])
+def min_eigenvalue(matrix: np.ndarray, terms: int = 1) -> float:
+    """lambda_min of a symmetric positive semi-definite matrix by the symmetric eigen-solver (Sec. 4.4).
+
+    For such a matrix lambda_min is also min |eig| (the form the authors' Rainbow code takes). A value
+    within round-off of 0 is returned as exactly 0: summing `terms` outer products and solving leave
+    errors of up to about eps (dim + terms) lambda_max, so a rank-deficient Lambda reads 0 on every CPU
+    instead of a tiny number of either sign that would decide a doubling test at random.
+    """
+    values = np.linalg.eigvalsh(matrix)
+    tol = np.finfo(np.float64).eps * (len(matrix) + terms) * float(np.abs(values).max(initial=0.0))
+    return 0.0 if abs(values[0]) <= tol else float(values[0])
 
 
 def log_det_plus_identity(matrix: np.ndarray) -> float:
@@ -68,14 +76,33 @@ DOUBLING_TOL = 1e-12  # relative slack so that an exact doubling counts despite 
 NEAR_ZERO = 1e-12
 
 
-def doubled(value: float, reference: float, statistic: str = "min_eig") -> bool:
+def doubled(value: float, reference: float | None, statistic: str = "min_eig") -> bool:
     """The (inclusive) doubling rule: lambda_min >= 2 x reference, or log det rising by >= ln 2.
 
-    A min-eigenvalue reference of 0 (possible only with lam=0, the authors'-code option) doubles
-    as soon as the matrix becomes non-singular.
+    No reference (None: a bucket that has never flagged, in the authors' forms) counts as doubled, and
+    so does a min-eigenvalue reference of 0 (lam = 0): the literal test v >= 2 x 0 holds for every v.
     """
+    if reference is None:
+        return True
     if statistic == "min_eig":
         if reference <= NEAR_ZERO:
-            return bool(value > NEAR_ZERO)
+            return True
         return bool(value >= 2.0 * reference * (1 - DOUBLING_TOL))
     return bool(value - reference >= np.log(2.0) - DOUBLING_TOL)
+
+
+def growth(value: float, reference: float | None, statistic: str = "min_eig") -> float:
+    """The info criterion's traced statistic: value / reference (min_eig) or the det ratio (det); inf
+    where `doubled` fires by definition (no reference, or a zero min-eigenvalue one)."""
+    if reference is None or (statistic == "min_eig" and reference <= NEAR_ZERO):
+        return float("inf")
+    return value / reference if statistic == "min_eig" else float(np.exp(value - reference))
+
+
+def bucket_check_due(h: int, episode_end: bool, bucket: int, at: str) -> bool:
+    """Whether the authors' info forms look at the current bucket after the step at episode timestep h.
+
+    at="end": at the bucket's last timestep (the Rainbow code); at="start": when h is a multiple of the
+    bucket size (the SAC code); both also at every episode end.
+    """
+    return episode_end or (h + 1 if at == "end" else h) % bucket == 0
