@@ -242,7 +242,7 @@ def test_visitation_continuous_hashes_state_and_action_jointly():
 
 
 def info(**kw):
-    c = Info(**kw)
+    c = Info(form="text", **kw)   # the paper text's form (tests/test_info_forms.py has the authors')
     c.reset_matrices(2)
     return c
 
@@ -378,7 +378,7 @@ def test_info_new_bucket_switch_option():
 
 def test_info_decide_uses_psi_of_obs_and_action():
     # through an agent: psi = [sign(A x), a]; dim = hash_dim + 1
-    crit, _ = bound(Info(hash_dim=3))
+    crit, _ = bound(Info(form="text", hash_dim=3))
     assert crit.dim == 4
     x = np.array([1.0, -2.0, 0.5, 3.0])
     psi = crit.psi(x, 2)

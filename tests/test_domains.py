@@ -80,7 +80,9 @@ def test_sac_visitation_hashes_state_and_action_jointly(runs):
 
 
 def test_sac_info_det_statistic(runs):
-    r = runs("mujoco", "info", statistic="det")
+    r = runs("mujoco", "info")   # MuJoCo's default is the SAC code's det form
+    crit = r.config.make_criterion()
+    assert (crit.form, crit.statistic, crit.joint, crit.bucket) == ("sac", "det", True, 10)
     trace = dict(zip(r.trace[:, 0].astype(int).tolist(), r.trace[:, 1].tolist()))
     assert r.switch_steps.tolist() == _expected("mujoco", [k for k, g in trace.items() if g >= 2.0 - 1e-9])
 

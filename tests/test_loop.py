@@ -178,7 +178,7 @@ SMOKE_OVERRIDES = {
     # GYMIC episodes last <= 24 steps, so the preset's 300 never forces; 18 does, and sigma_f = .995
     # keeps some checked (non-forced) switches in 2000 steps as well
     "feature": {"force_interval": 18, "sigma_f": 0.995},
-    "info": {},
+    "info": {"form": "text"},  # the paper text's rule, checked below; tests/test_info_forms.py has the defaults
 }
 
 
