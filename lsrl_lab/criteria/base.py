@@ -50,6 +50,9 @@ class Decision:
 
 NO_SWITCH = Decision(False)
 
+WHOLE_REPLAY = 2**62
+"""A `recent` window longer than any replay: `recent_states` then draws from everything stored."""
+
 
 @dataclass(frozen=True)
 class Threshold:
@@ -129,7 +132,8 @@ class BatchCriterion(Criterion):
     ends, and a deployment is forced after `force_interval` env steps without a check (the paper's
     reset-checking, Sec. 4.3); with check="periodic" it is computed every `check_every` env steps.
     The feature criterion defaults to "reset" (the paper's recommendation), the policy criterion
-    overrides the default to "periodic" (every 32 env steps, protocol §2).
+    overrides the default to "periodic" (every 32 env steps, protocol §2). draw="replay" draws B from the
+    whole replay instead (the authors' SAC code; docs/deviations.md).
     """
 
     batch_size: int = 512
@@ -142,10 +146,14 @@ class BatchCriterion(Criterion):
     """Env steps between checks when check="periodic"."""
     force_interval: int = 10_000
     """With check="reset": env steps without a reset after which a deployment is forced (0: never)."""
+    draw: str = "recent"
+    """Where B comes from: "recent" (uniformly from the most recent `recent` transitions, Sec. 4.3) or
+    "replay" (uniformly from the whole replay, ignoring `recent`: the authors' SAC code)."""
 
     def __post_init__(self):
         require(self.check in ("reset", "periodic"),
                 f"check must be 'reset' or 'periodic', got {self.check!r}")
+        require(self.draw in ("recent", "replay"), f"draw must be 'recent' or 'replay', got {self.draw!r}")
         for name in ("batch_size", "recent", "check_every"):
             require(is_count(getattr(self, name)), f"{name} must be a positive integer (states / env steps), "
                     f"got {getattr(self, name)!r}")
@@ -180,5 +188,12 @@ class BatchCriterion(Criterion):
         self._last_check = t.step
         if t.updates_since_deploy == 0:  # the two networks are identical: nothing to measure
             return NO_SWITCH
-        value = self.statistic(self.view.recent_states(self.batch_size, self.recent, self.rng))
+        if self.skip_check():
+            return NO_SWITCH
+        window = self.recent if self.draw == "recent" else WHOLE_REPLAY
+        value = self.statistic(self.view.recent_states(self.batch_size, window, self.rng))
         return Decision(self.triggered(value), statistic=value)
+
+    def skip_check(self) -> bool:
+        """Whether to pass over a due check without computing the statistic (Feature's min_checks)."""
+        return False
