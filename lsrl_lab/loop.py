@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 import torch
 
-from .criteria.base import Criterion, StepInfo
+from .criteria.base import NO_SWITCH, Criterion, StepInfo
 from .devices import keep_host_memory
 from .interface import Agent
 from .replay import FrameStack
@@ -147,6 +147,7 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
         s = restore(resumed[1], agent, criterion, env, rng)
         stacker.obs[:] = s.obs
     start = time.perf_counter() - s.wall_time
+    deploy_after = getattr(agent, "deploy_after", 0)  # SAC's update_starts option; 0 for every default
     for k in range(s.k + 1, total_steps + 1):
         action = agent.act(s.obs)                                      # a_k ~ pi_dep(x_k)
         frame, reward, terminated, truncated, info = env.step(action)
@@ -155,6 +156,8 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
         agent.observe(s.obs, action, reward, frame, s.h, terminated, truncated)   # store in D
         agent.update(k)                                                # update theta_onl
         decision = criterion.decide(StepInfo(k, s.h, ended, s.obs, action, agent.updates - s.updates_at_deploy))
+        if k <= deploy_after:  # an agent that learns during its random warm-up deploys nothing in it
+            decision = NO_SWITCH
         if decision.statistic is not None:
             s.log.trace_steps.append(k)
             s.log.trace_values.append(decision.statistic)

@@ -63,7 +63,11 @@ class SACConfig:
     replay_capacity: int = 1_000_000
     """Replay entries (about one per env step)."""
     learning_starts: int = 10_000
-    """Env steps of uniform-random warm-up actions; no update at or before this step."""
+    """Env steps of uniform-random warm-up actions; no update (and no deployment) at or before this step."""
+    update_starts: int | None = None
+    """Env steps after which the updates begin, if earlier than learning_starts: the authors' SAC code
+    updated from 2,000 transitions on during its 10,000 random steps (then nothing is deployed before
+    learning_starts, as there). None: at learning_starts (the paper's table)."""
     update_every: int = 50
     """Env steps between bursts of gradient updates."""
     gradient_steps: int = 50
@@ -91,6 +95,9 @@ class SACConfig:
             require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
         require(is_count(self.learning_starts, 0),
                 f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
+        require(self.update_starts is None or (is_count(self.update_starts, 0) and self.update_starts <= self.learning_starts),
+                f"update_starts must be None or an integer from 0 to learning_starts ({self.learning_starts}) env steps, "
+                f"got {self.update_starts!r} (the authors' code: 2000)")
         window = self.minibatch_size + 1 + self.stack
         require(self.replay_capacity >= window,
                 f"replay_capacity ({self.replay_capacity}) must hold one batch plus a transition and a stack "
@@ -104,10 +111,15 @@ class SACConfig:
         require(self.init in ("xavier", "torch"), f"init must be 'xavier' or 'torch', got {self.init!r}")
         require(self.log_prob in ("env", "tanh"), f"log_prob must be 'env' or 'tanh', got {self.log_prob!r}")
 
+    @property
+    def first_update_after(self) -> int:
+        """The env step after which the updates begin: update_starts if set, else learning_starts."""
+        return self.learning_starts if self.update_starts is None else self.update_starts
+
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent learns (a burst of gradient_steps updates each): every
-        update_every steps after learning_starts."""
-        first = (self.learning_starts // self.update_every + 1) * self.update_every
+        update_every steps after learning_starts (or update_starts)."""
+        first = (self.first_update_after // self.update_every + 1) * self.update_every
         return np.arange(first, total_steps + 1, self.update_every, dtype=np.int64)
 
 
@@ -257,6 +269,8 @@ class SACAgent:
         self.updates = 0
         self.env_steps = 0
         self.last_losses: dict = {}
+        # the loop deploys nothing at or before this env step (the updates of update_starts come earlier)
+        self.deploy_after = 0 if config.update_starts is None else config.learning_starts
 
     def _actor(self) -> TanhGaussianActor:
         c = self.config
@@ -299,14 +313,15 @@ class SACAgent:
         self.env_steps += 1
 
     def update(self, step: int) -> bool:
-        """`gradient_steps` updates every `update_every` env steps after warm-up; returns whether it learned.
+        """`gradient_steps` updates every `update_every` env steps after warm-up (or after update_starts);
+        returns whether it learned.
 
         The burst's minibatches are drawn together (one uniform draw of gradient_steps x minibatch_size
         transitions, with replacement, then split): the same distribution as one `replay.sample` per
         update, since the replay does not change within a burst, at one scan of the ring instead of 50.
         """
         c = self.config
-        if step <= c.learning_starts or step % c.update_every != 0 or not self.replay.ready:
+        if step <= c.first_update_after or step % c.update_every != 0 or not self.replay.ready:
             return False
         b = c.minibatch_size
         big = self.replay.sample(c.gradient_steps * b)
