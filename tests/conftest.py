@@ -102,9 +102,8 @@ def rule_visitation(r, updates):
 
 def rule_info(r, updates):
     """Text form: a growth factor at every env step, a switch where it reaches 2 (with an update since).
-    Authors' forms: a growth factor at each check only (rainbow: at a bucket's last timestep and at episode
-    ends, from the first update; sac: at timesteps that are multiples of the bucket and at episode ends,
-    from the first step); a flag where it reaches 2, held until the next update in the rainbow form."""
+    Authors' forms: a growth factor at each check only (a bucket's last timestep and episode ends, from the
+    first update); a flag where it reaches 2, held until the next update in the rainbow form."""
     crit, trace, total = r.config.make_criterion(), trace_of(r), r.config.total_steps
     if crit.form == "text":
         assert list(trace) == list(range(1, total + 1))
@@ -113,9 +112,9 @@ def rule_info(r, updates):
         assert np.all(r.switch_statistic >= 2.0 - 1e-9) and not r.switch_forced.any()
         return
     ends, checks, h = episode_ends(r), [], 0
-    first = int(updates[0]) if crit.form == "rainbow" else 1
+    first = int(updates[0])
     for k in range(1, total + 1):
-        if k >= first and (k in ends or (h + (crit.form == "rainbow")) % crit.bucket == 0):
+        if k >= first and (k in ends or (h + 1) % crit.bucket == 0):
             checks.append(k)
         h = 0 if k in ends else h + 1
     assert list(trace) == checks

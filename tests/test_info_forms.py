@@ -107,11 +107,10 @@ def test_min_eigenvalue_of_a_rank_deficient_sum_is_exactly_zero():
 
 
 def test_check_timing():
-    # rainbow: the last timestep of a bucket (h = 9, 19, ...) or an episode end
-    assert [h for h in range(25) if bucket_check_due(h, False, 10, "end")] == [9, 19]
-    # sac: timesteps that are multiples of the bucket size, or an episode end
-    assert [h for h in range(25) if bucket_check_due(h, False, 10, "start")] == [0, 10, 20]
-    assert bucket_check_due(4, True, 10, "end") and bucket_check_due(4, True, 10, "start")
+    # both codes: the last timestep of a bucket (h = 9, 19, ...; the SAC code's 1-based episode step 10,
+    # 20, ...) or an episode end
+    assert [h for h in range(25) if bucket_check_due(h, False, 10)] == [9, 19]
+    assert bucket_check_due(4, True, 10) and not bucket_check_due(4, False, 10)
 
 
 # ====================================================================== rainbow (min |eig|)
@@ -200,14 +199,16 @@ def test_sac_det_doubling_per_bucket():
     assert c.reference[0] == pytest.approx(np.log(8.0))
 
 
-def test_sac_checks_at_multiples_of_the_bucket_from_the_first_step_without_holding():
+def test_sac_checks_at_bucket_ends_once_learning_started_without_holding():
     c = info("sac")
-    d = episode(c, [E1] * 25, updates=0)                     # warm-up: no update at all
-    assert [h for h, x in enumerate(d) if x.statistic is not None] == [0, 10, 20, 24]
-    # each bucket flags at its first check (no reference), at h = 0, 10, 20; h = 24 (the episode end) is
-    # bucket 2 again: det(5 e1 e1^T + I) = 6 >= 2 x 2 -> flag. The criterion says yes with no update
-    # (the loop's Eq. 1 drops those); nothing waits for an update
-    assert [h for h, x in enumerate(d) if x.switch] == [0, 10, 20, 24] and not c.pending
+    d = episode(c, [E1] * 25, updates=0)                     # warm-up: psi accumulates, nothing is checked
+    assert all(x.statistic is None and not x.switch for x in d) and not c.reference
+    d = episode(c, [E1] * 25, updates=1)                     # learning: checks at h = 9, 19 and the end, 24
+    assert [h for h, x in enumerate(d) if x.statistic is not None] == [9, 19, 24]
+    # bucket 0 (20 e1 psi by now) and bucket 1 flag at their first check (no reference); h = 24 is bucket 2
+    # with no reference either. The criterion says yes whether or not an update came since the last
+    # deployment (the loop's Eq. 1 drops those); nothing waits for an update
+    assert [h for h, x in enumerate(d) if x.switch] == [9, 19, 24] and not c.pending
     assert set(c.reference) == {0, 1, 2}
 
 

@@ -99,10 +99,9 @@ def growth(value: float, reference: float | None, statistic: str = "min_eig") ->
     return value / reference if statistic == "min_eig" else float(np.exp(value - reference))
 
 
-def bucket_check_due(h: int, episode_end: bool, bucket: int, at: str) -> bool:
-    """Whether the authors' info forms look at the current bucket after the step at episode timestep h.
-
-    at="end": at the bucket's last timestep (the Rainbow code); at="start": when h is a multiple of the
-    bucket size (the SAC code); both also at every episode end.
+def bucket_check_due(h: int, episode_end: bool, bucket: int) -> bool:
+    """Whether the authors' info forms look at the current bucket after the step at episode timestep h
+    (counted from 0): at the bucket's last timestep, or at an episode end. Both released codes check
+    there (Rainbow at bucket ends; SAC when the 1-based episode step count is a multiple of 10).
     """
-    return episode_end or (h + 1 if at == "end" else h) % bucket == 0
+    return episode_end or (h + 1) % bucket == 0

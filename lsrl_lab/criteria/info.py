@@ -11,7 +11,9 @@ paper leaves lambda, k and a zero or missing reference open, so three named form
   deployment waits for the next update, as visitation's does.
 - "sac", the MuJoCo default (the authors' SAC code, its info-det runs): psi = B [x; a] (raw, joint), the
   same buckets and per-bucket references, flagging when det(Lambda_b + I) has at least doubled (or the
-  bucket has no reference); checked when h is a multiple of 10 and at episode ends, from the first step.
+  bucket has no reference); checked, once learning has started, at a bucket's last timestep (the code's
+  1-based episode step a multiple of 10) and at episode ends. A flag deploys at once (the SAC code holds
+  nothing; with no update since the last deployment, Eq. 1 counts no switch).
 - "text", the paper's text: lambda = 1, phi(x) = sign(A g(x)), one matrix per timestep, checked at every
   step against the value Lambda_h had at the previous switch (of any cause). Lambda_h only changes when
   h is visited, so that reference is taken lazily: on the first visit of h after a switch, the value
@@ -48,8 +50,8 @@ class Form:
     signed: bool
     joint: bool
     check: str
-    """"step" (every step, references at the last switch) or, with per-bucket references stored at
-    their own flags, "end" / "start" (functional.bucket_check_due)."""
+    """"step" (every step, references at the last switch) or "end" (a bucket's last step and episode
+    ends, per-bucket references stored at their own flags; functional.bucket_check_due)."""
     after_learning: bool = False
     """Check only once the online net has had an update."""
     hold: bool = False
@@ -60,7 +62,7 @@ FORMS = {
     "text": Form(lam=1.0, bucket=1, statistic="min_eig", signed=True, joint=False, check="step"),
     "rainbow": Form(lam=0.0, bucket=10, statistic="min_eig", signed=False, joint=False, check="end",
                     after_learning=True, hold=True),
-    "sac": Form(lam=0.0, bucket=10, statistic="det", signed=False, joint=True, check="start"),
+    "sac": Form(lam=0.0, bucket=10, statistic="det", signed=False, joint=True, check="end", after_learning=True),
 }
 FORM_PARAMS = ("lam", "bucket", "statistic", "signed", "joint")
 
@@ -186,7 +188,7 @@ class Info(Criterion):
         self._add(b, psi)
         self.learning |= t.updates_since_deploy > 0
         flag, statistic = False, None
-        if (self.learning or not form.after_learning) and bucket_check_due(t.h, t.episode_end, self.bucket, form.check):
+        if (self.learning or not form.after_learning) and bucket_check_due(t.h, t.episode_end, self.bucket):
             v, ref = self._stat(b), self.reference.get(b)
             statistic, flag = growth(v, ref, self.statistic), doubled(v, ref, self.statistic)
             if flag:
