@@ -5,9 +5,11 @@ the lessons. Taught in notebooks/02_gymic, 03_atari and 04_mujoco.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import signal
+import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,12 +17,17 @@ from typing import Sequence
 
 from . import criteria as criteria_registry
 from .config import Config, make_config
-from .envs import MUJOCO_TASKS, canonical_env
+from .envs import MUJOCO_TASKS, canonical_env, domain_of
 from .errors import LsrlError, is_count, require
 from .runs import RunResult, checkpoint_folder, finished_run, load_runs, run_name, train
 
 __all__ = ["compare", "configs_for", "domain_envs", "plan_benchmark", "benchmark", "BenchmarkPlan",
-           "BenchmarkReport", "RunsFailed", "Interrupted"]
+           "BenchmarkReport", "RunsFailed", "Interrupted", "require_extras", "estimate_seconds", "format_seconds"]
+
+EXTRAS = {"atari": ("ale_py", "cv2"), "mujoco": ("mujoco", "imageio")}
+"""The modules each domain's optional extra brings (pip install -e ".[atari]", ".[mujoco]")."""
+POLL_S = 0.5
+"""How often the batch bar of `compare` reads the env steps its workers have reached."""
 
 
 class RunsFailed(LsrlError):
@@ -40,8 +47,65 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(f"{finished} of {total} runs finished" + (f" in {out_dir}" if out_dir else ""))
 
 
-def _worker_init(parent: int) -> None:
+class _Reporter:
+    """A tqdm-like `progress` for `train`: the loop's env step (every 500 steps and the last) goes to `report`."""
+
+    def __init__(self, report):
+        self.n, self.report = 0, report
+
+    def set_postfix(self, *args, **kwargs):
+        pass
+
+    def update(self, steps: int) -> None:
+        self.n += steps
+        self.report(self.n)
+
+
+def require_extras(envs) -> None:
+    """Refuse, in one line and before any run starts, envs whose optional extra is not installed."""
+    first = {}  # the first env of each domain, to name in the error
+    for e in envs:
+        first.setdefault(domain_of(e), e)
+    for domain, env in first.items():
+        for module in EXTRAS.get(domain, ()):
+            try:
+                importlib.import_module(module)
+            except ImportError:
+                raise LsrlError(f'{env} needs the {domain} extra ({module} is missing): pip install -e ".[{domain}]" '
+                                f'(in a clone of the repository; elsewhere pip install "lsrl_lab[{domain}]")') from None
+
+
+def estimate_seconds(config: Config, device: str = "auto") -> float:
+    """Seconds `config`'s training steps would take on this machine, measured now (evaluations not counted).
+
+    Times 1,500 env steps of the smoke preset of the same env and criterion and extrapolates the rate of
+    its learning steps (those between env steps 500 and 1,000: past every smoke warm-up, before the one
+    closing evaluation) to config.total_steps, as benchmarks/common.py's `loop_sps` does.
+    """
+    probe = make_config(config.env, config.criterion, preset="smoke", seed=config.seed, total_steps=1_500,
+                        eval_every=1_500, eval_episodes=1)
+    marks = []
+    train(probe, progress=_Reporter(lambda k: marks.append((k, time.perf_counter()))), device=device)
+    (k0, t0), (k1, t1) = marks[0], marks[-2]  # env steps 500 and 1,000
+    return (t1 - t0) / (k1 - k0) * config.total_steps
+
+
+def format_seconds(seconds: float) -> str:
+    """A duration in the unit that reads best: 40 s, 12 min, 3.4 h, 2.1 days."""
+    for unit, size in (("days", 86_400), ("h", 3_600)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:.1f} {unit}"
+    return f"{seconds / 60:.0f} min" if seconds >= 120 else f"{seconds:.0f} s"
+
+
+_STEPS = None
+"""In a pool worker: the env steps each run of the batch has reached (a shared array, one slot per run)."""
+
+
+def _worker_init(parent: int, steps=None) -> None:
     """In each worker: die with the parent (Linux PR_SET_PDEATHSIG), and leave Ctrl-C to the parent."""
+    global _STEPS
+    _STEPS = steps
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import ctypes
@@ -53,8 +117,9 @@ def _worker_init(parent: int) -> None:
 
 
 def _train_job(args):
-    config, run_dir, resume, overwrite, checkpoint_dir, device, threads = args
-    return train(config, run_dir, progress=False, resume=resume, overwrite=overwrite,
+    config, run_dir, resume, overwrite, checkpoint_dir, device, threads, slot = args
+    progress = _Reporter(lambda k: _STEPS.__setitem__(slot, k)) if _STEPS is not None else False
+    return train(config, run_dir, progress=progress, resume=resume, overwrite=overwrite,
                  checkpoint_dir=checkpoint_dir, device=device, torch_threads=threads)
 
 
@@ -113,6 +178,8 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     if executor == "ray":
         from .cluster import import_ray
         import_ray()  # a missing extra is one line, before any work
+    else:
+        require_extras(c.env for c in configs)  # on Ray the workers' installs count, not this machine's
     from .devices import check_device, resolve_device
     if executor == "ray":
         check_device(device)    # the workers' GPUs count, not this machine's
@@ -181,27 +248,39 @@ def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume,
           device, threads) -> None:
     """The process pool of `compare`: fills results / failures; Ctrl-C stops every worker at once."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     from tqdm.auto import tqdm
 
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_worker_init, initargs=(os.getpid(),))
+    # the bar counts env steps, those of runs in progress included: each worker writes its run's step
+    # into its slot of a shared array, and the bar reads their sum every POLL_S seconds
+    context = multiprocessing.get_context("spawn")
+    steps = context.RawArray("q", len(configs))
+    pool = ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_init, initargs=(os.getpid(), steps))
     try:
         futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite, checkpoint_dirs[i], device,
-                                                threads)): i
+                                            threads, i)): i
                    for i in todo}
-        with tqdm(total=len(todo), desc="runs", unit="run", disable=not progress) as bar:
-            for fut in as_completed(futures):
-                i = futures[fut]
-                try:
-                    r = results[i] = fut.result()
-                    bar.set_postfix_str(f"{r.config.env}/{r.config.criterion}/seed{r.config.seed}: "
-                                        f"cost {r.switching_cost}")
-                except Exception as e:  # noqa: BLE001
-                    failures[i] = _failure(configs[i], e)
-                    bar.set_postfix_str(f"{configs[i].env}/{configs[i].criterion}/seed{configs[i].seed}: FAILED")
-                bar.update(1)
+        pending = set(futures)
+        with tqdm(total=sum(configs[i].total_steps for i in todo), desc=f"{len(todo)} runs", unit="step",
+                  unit_scale=True, disable=not progress) as bar:
+            while pending:
+                done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = futures[fut]
+                    c = configs[i]
+                    try:
+                        r = results[i] = fut.result()
+                        what = f"cost {r.switching_cost}"
+                    except Exception as e:  # noqa: BLE001
+                        failures[i] = _failure(c, e)
+                        what = "FAILED"
+                    steps[i] = c.total_steps  # a run that failed or was loaded counts as done
+                    bar.set_postfix_str(f"{len(futures) - len(pending)}/{len(todo)} runs done; "
+                                        f"{c.env}/{c.criterion}/seed{c.seed}: {what}")
+                reached = sum(steps[i] for i in todo)
+                if reached > bar.n:
+                    bar.update(reached - bar.n)
     except KeyboardInterrupt:
         for process in list(getattr(pool, "_processes", {}).values()):
             process.terminate()

@@ -141,14 +141,15 @@ def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
     return run_dir.parent / ".checkpoints" / run_dir.name
 
 
-def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress: bool = True,
+def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress=True,
           torch_threads: int = 1, resume: bool = False, overwrite: bool = False,
           checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False,
           device: str = "auto", deterministic: bool = True) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
-    How the run is executed does not change what it is: `progress` shows a bar, `torch_threads` sets
+    How the run is executed does not change what it is: `progress` shows a bar (or is a tqdm-like object
+    the loop advances, with `n`, `update` and `set_postfix`: a batch's shared counter), `torch_threads` sets
     torch's intra-op threads (1, the default, is fastest for these small networks and leaves a core
     per parallel run). Every `config.run.checkpoint_every` env steps the whole run state is saved to
     `checkpoint_dir` (default: `checkpoint_folder(run_dir)`); `resume=True` continues from the newest
@@ -175,8 +176,9 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     env = _with_fault(env, config)
     agent = build_agent(config, env, device)
-    bar = tqdm(total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}",
-               unit="step", disable=not progress, leave=False)
+    bar = progress if not isinstance(progress, bool) else tqdm(
+        total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}", unit="step",
+        disable=not progress, leave=False)
     try:
         # numpy's BLAS (hashes, eigenvalues) keeps one thread whatever torch gets: on these small
         # products its worker threads only spin, and steal the cores of torch's threads (a 2-thread Pong
@@ -188,7 +190,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
                            eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
                            checkpoints=checkpoints)
     finally:
-        bar.close()
+        if bar is not progress:
+            bar.close()
     log = out.switches
     result = RunResult(
         config=config, switch_steps=np.asarray(log.steps, dtype=np.int64),
