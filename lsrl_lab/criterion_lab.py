@@ -1,6 +1,6 @@
 """The criterion lab: a seventh criterion placed in the shipped results without rerunning them.
 
-    lsrl-lab lab path/to/my_criterion.py --domain gymic
+    lsrl-lab lab examples/my_criterion.py --domain gymic     # a small example criterion file
     lsrl_lab.lab(MyCriterion, domain="gymic")
 
 It registers the user's criterion class, reads the shipped run folders (`results/<domain>/`, or any
@@ -25,17 +25,13 @@ from typing import Sequence
 from . import __version__, criteria, plots
 from .config import Config, make_config
 from .criteria.base import Criterion
-from .envs import domain_of
+from .envs import canonical_env, domain_of
 from .errors import LsrlError, require
 from .results import format_domain_table, summarize_domain
 from .runs import RunResult, load_runs, run_name
+from .shipped import shipped_results
 
 __all__ = ["lab", "load_criterion_file", "shipped_results", "LabPlan", "LabReport"]
-
-
-def shipped_results(domain: str) -> Path:
-    """The results this repository ships for a domain: <repository>/results/<domain>."""
-    return Path(__file__).resolve().parents[1] / "results" / domain
 
 
 def load_criterion_file(path: str | os.PathLike, name: str | None = None) -> type:
@@ -70,9 +66,11 @@ class LabPlan:
 
     criterion: str
     configs: list[Config]
-    """The new criterion's runs, at the shipped runs' settings and seeds."""
+    """The new criterion's runs, at the shipped runs' settings and seeds (each shipped env in turn)."""
     shipped: list[RunResult]
     out: Path
+    names: list[str] = field(default_factory=list)
+    """The run folder names of `configs` (they need the criterion registered, as it is only inside `lab`)."""
 
 
 @dataclass
@@ -103,17 +101,29 @@ def _difference(a: dict, b: dict, prefix: str = "") -> str | None:
     return None
 
 
-def _check_fair(shipped: list[RunResult], folder: Path) -> None:
+def _budget(config: Config) -> dict:
+    """What every env of a domain's row shares: the preset and the run layer (agents differ per task)."""
+    return {"preset": config.preset, "run": dataclasses.asdict(config.run)}
+
+
+def _check_fair(by_env: dict[str, list[RunResult]], folder: Path) -> None:
     """Refuse, with the reason, when the shipped runs cannot be matched by this library."""
+    shipped = [r for runs in by_env.values() for r in runs]
     versions = sorted({str(r.versions.get("lsrl_lab")) for r in shipped})
     require(versions == [__version__],
             f"the runs in {folder} were made with lsrl_lab {', '.join(versions)} and this is {__version__}: the "
             f"comparison would not be fair (install that version, or rerun the shipped benchmark with this one)")
-    reference = _layers(shipped[0].config)
-    for r in shipped[1:]:
-        diff = _difference(reference, _layers(r.config))
-        require(diff is None, f"the runs in {folder} do not share one setting ({run_name(r.config)} differs in "
-                              f"{diff}); point --results at runs of one budget")
+    for runs in by_env.values():  # one game or task: every layer shared
+        reference = _layers(runs[0].config)
+        for r in runs[1:]:
+            diff = _difference(reference, _layers(r.config))
+            require(diff is None, f"the runs in {folder} do not share one setting ({run_name(r.config)} differs "
+                                  f"in {diff}); point --results at runs of one budget")
+    first = shipped[0].config
+    for r in shipped:  # across games or tasks: one budget
+        diff = _difference(_budget(first), _budget(r.config))
+        require(diff is None, f"the runs in {folder} mix budgets ({run_name(r.config)} differs from "
+                              f"{run_name(first)} in {diff}); point --results at runs of one budget")
     for r in shipped:
         now = make_config(r.config.env, r.config.criterion, preset=r.config.preset, seed=r.config.seed)
         diff = _difference(_layers(r.config), _layers(now))
@@ -122,14 +132,29 @@ def _check_fair(shipped: list[RunResult], folder: Path) -> None:
                               f"fair (rerun the shipped benchmark with this library)")
 
 
+def _pick_envs(shipped: list[RunResult], domain: str, envs: Sequence[str] | None, folder: Path) -> list[str]:
+    """The shipped envs to train on: all of them, or the named subset ("Pong" or "atari:Pong")."""
+    held = list(dict.fromkeys(r.config.env for r in shipped))
+    if not envs:
+        return held
+    prefix = "" if domain == "gymic" else f"{domain}:"
+    chosen = [canonical_env(e if ":" in e or not prefix else prefix + e) for e in envs]
+    other = [e for e in chosen if e not in held]
+    require(not other, f"{', '.join(other)}: not among the shipped {domain} runs in {folder} "
+                       f"(choose from {', '.join(e.partition(':')[2] or e for e in held)})")
+    return list(dict.fromkeys(chosen))
+
+
 def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | None = None,
-        seeds: Sequence[int] | None = None, out: str | os.PathLike | None = None, dry_run: bool = False,
-        progress: bool = True) -> LabReport:
+        envs: Sequence[str] | None = None, seeds: Sequence[int] | None = None, out: str | os.PathLike | None = None,
+        dry_run: bool = False, progress: bool = True) -> LabReport:
     """Train `criterion` (a Criterion subclass) at the shipped runs' settings and place it in their Table 1 row.
 
-    `results` is the folder of shipped run folders (default: this repository's results/<domain>);
-    `seeds` a subset of their seeds (default: all of them); the new runs go to `out` (default:
-    runs/lab-<name>-<domain>) and are reused when rerun. `dry_run=True` checks and plans, and trains nothing.
+    `results` is the folder of shipped run folders (default: this repository's results/<domain>). The
+    new criterion is trained on each game or task they hold (`envs`: a subset, e.g. ["Pong"]) at that
+    env's settings, with `seeds` a subset of their seeds (default: all of them); the new runs go to `out`
+    (default: runs/lab-<name>-<domain>) and are reused when rerun. `dry_run=True` checks and plans, and
+    trains nothing.
     """
     from .batch import compare
 
@@ -140,30 +165,37 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
     require(folder.is_dir(), f"no shipped results at {folder} (pass --results with a folder of run folders)")
     shipped = [r for r in load_runs(folder) if domain_of(r.config.env) == domain]
     require(shipped, f"no {domain} run folders under {folder} (pass --results with a folder of {domain} runs)")
-    require(any(r.config.criterion == "none" for r in shipped),
-            f"the runs in {folder} hold no 'none' run, the reference every RSI needs (add them, or pick another folder)")
+    by_env = {env: [r for r in shipped if r.config.env == env] for env in _pick_envs(shipped, domain, envs, folder)}
+    for env, runs in by_env.items():
+        require(any(r.config.criterion == "none" for r in runs),
+                f"the {env} runs in {folder} hold no 'none' run, the reference every RSI needs (add them, or "
+                f"pick another folder)")
     require(all(r.config.criterion != name for r in shipped) and
             (name not in criteria.available() or criteria.get(name) is criterion),
             f"criterion name {name!r} is taken (by the library or the shipped runs); give your class another name")
-    _check_fair(shipped, folder)
-    shipped_seeds = sorted({r.config.seed for r in shipped if r.config.criterion == "none"})
+    _check_fair(by_env, folder)
+    shipped_seeds = sorted(set.intersection(*({r.config.seed for r in runs if r.config.criterion == "none"}
+                                              for runs in by_env.values())))
     seeds = list(shipped_seeds if seeds is None else seeds)
     missing = sorted(set(seeds) - set(shipped_seeds))
     require(seeds and not missing, f"seed(s) {missing or seeds} are not among the shipped seeds "
                                    f"{shipped_seeds} (the new runs must match shipped ones)")
-    shipped = [r for r in shipped if r.config.seed in seeds]
+    shipped = [r for runs in by_env.values() for r in runs if r.config.seed in seeds]
     template = shipped[0].config
     added = name not in criteria.available()
     if added:
         criteria.register(criterion)
     try:
-        configs = [make_config(template.env, name, preset=template.preset, seed=s) for s in seeds]
-        for c in configs:
-            diff = _difference(_layers(template), _layers(c))
-            require(diff is None, f"criterion {name!r} changes the run's settings ({diff}); a criterion must "
-                                  f"leave the budget and the agent as they are")
+        configs = []
+        for env, runs in by_env.items():
+            for s in seeds:
+                c = make_config(env, name, preset=runs[0].config.preset, seed=s)
+                diff = _difference(_layers(runs[0].config), _layers(c))
+                require(diff is None, f"criterion {name!r} changes the run's settings ({diff}); a criterion "
+                                      f"must leave the budget and the agent as they are")
+                configs.append(c)
         out = Path(out) if out is not None else Path("runs") / f"lab-{name}-{domain}"
-        report = LabReport(LabPlan(name, configs, shipped, out))
+        report = LabReport(LabPlan(name, configs, shipped, out, [run_name(c) for c in configs]))
         if dry_run:
             return report
         report.runs = compare(configs, out, jobs=1, resume=True, progress=progress)
