@@ -13,17 +13,39 @@ Envs: "gymic", "atari:<Game>" (the 56 games, e.g. "atari:Pong"; needs the atari 
 "mujoco:<Task>" (Swimmer, HalfCheetah, Ant, Walker2d, Hopper, Humanoid; needs the mujoco extra).
 The protocol the library follows is written out in docs/protocol.md.
 
-Importing the package registers the GYMIC simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
+The names above load on first use, so `import lsrl_lab` (and `lsrl-lab --help`) stays fast and does not
+import torch. `lsrl_lab.envs`, which everything that makes a config or an env imports, registers the GYMIC
+simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
-from . import batch, criteria, envs, metrics, results, runs  # noqa: E402  (envs registers GYMIC)
-from .batch import benchmark, compare  # noqa: E402
-from .config import Config, make_config  # noqa: E402
-from .runs import RunResult, load_run, load_runs, train  # noqa: E402
-from .reporting import report  # noqa: E402
-from .criterion_lab import lab  # noqa: E402
+_MODULES = ("batch", "criteria", "envs", "metrics", "results", "runs")
+_NAMES = {"benchmark": "batch", "compare": "batch", "Config": "config", "make_config": "config",
+          "RunResult": "runs", "load_run": "runs", "load_runs": "runs", "train": "runs", "report": "reporting",
+          "lab": "criterion_lab"}
 
-__all__ = ["Config", "RunResult", "batch", "benchmark", "compare", "criteria", "envs", "load_run", "load_runs",
-           "lab", "make_config", "metrics", "report", "results", "runs", "train", "__version__"]
+__all__ = sorted([*_MODULES, *_NAMES, "__version__"])
+
+
+def __getattr__(name: str):
+    """Load a public name, or any submodule (lsrl_lab.plots, lsrl_lab.errors, ...), on first use (PEP 562)."""
+    if name.startswith("__"):
+        raise AttributeError(f"module 'lsrl_lab' has no attribute {name!r}")
+    if name in _NAMES:
+        value = getattr(importlib.import_module(f".{_NAMES[name]}", __name__), name)
+    else:
+        try:
+            value = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as e:
+            if e.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module 'lsrl_lab' has no attribute {name!r}") from None
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

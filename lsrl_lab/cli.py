@@ -1,13 +1,17 @@
-"""The `lsrl-lab` command line: `run` one env x criterion x seed, `compare` several (Fig. 1 + RSI table),
-`benchmark` a whole domain (every game or task x criteria x seeds; resumable and shardable).
+"""The `lsrl-lab` command line: train, compare and benchmark low-switching-cost RL criteria, and place
+your own criterion in the shipped results.
 
-    lsrl-lab run --env gymic --criterion feature --preset smoke
-    lsrl-lab compare --env gymic --preset quick --seeds 0 --jobs 2
+    lsrl-lab run --env gymic --criterion feature            # the quick preset: minutes on a laptop
+    lsrl-lab compare --env gymic --seeds 0 --jobs 2
     lsrl-lab compare --env atari:Pong --preset smoke
     lsrl-lab run --env mujoco:Hopper --criterion info --preset smoke --set statistic=det
     lsrl-lab benchmark --domain mujoco --preset paper --seeds 0 1 2 --jobs 2
     lsrl-lab benchmark --domain atari --preset paper --seeds 0 1 2 --shard 0/8   # machine 1 of 8
+    lsrl-lab lab examples/my_criterion.py --domain gymic --dry-run
     lsrl-lab exercises build | check
+
+Building the parser imports neither torch nor numpy (`lsrl-lab --help` answers at once): the names it
+lists are the static tables below, which tests/test_cli.py checks against the registry and make_config.
 """
 
 from __future__ import annotations
@@ -15,9 +19,46 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
-from .errors import LsrlError
+from . import __version__
+
+DESCRIPTION = ("Train, compare and benchmark the switching criteria of 'A Benchmark for Low-Switching-Cost "
+               "Reinforcement Learning', and place a criterion of your own among the shipped results.")
+DOMAINS = ("gymic", "atari", "mujoco")
+PRESETS = ("paper", "quick", "smoke")
+CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+"""criteria.available(), in the paper's order."""
+SET_NAMES = {
+    "run (every domain)": "total_steps eval_every eval_episodes checkpoint_every",
+    "agent, gymic and atari (Rainbow)": "lr adam_eps fused_adam minibatch_size gamma multi_step atoms v_min "
+                                        "v_max replay_capacity priority_exponent beta_start replay_period "
+                                        "learning_starts target_update grad_clip bonus bonus_hash_dim "
+                                        "reward_clip encoder hidden stream_hidden stack precision channels_last",
+    "agent, mujoco (SAC)": "lr alpha gamma tau minibatch_size replay_capacity learning_starts update_starts "
+                           "update_every gradient_steps hidden layers log_std_min log_std_max stack fused_adam init "
+                           "log_prob",
+    "criterion fix": "n",
+    "criterion policy": "batch_size recent check check_every force_interval draw sigma_p",
+    "criterion feature": "batch_size recent check check_every force_interval draw sigma_f layer min_checks",
+    "criterion visitation": "hash_dim eta warmup_counts hold pause_pending",
+    "criterion info": "form lam bucket statistic hash_dim signed new_bucket_switch joint",
+}
+"""The names `--set` accepts, by layer (make_config's valid fields; criterion none has none). A field added to
+RunSettings, an agent config or a criterion goes here too: tests/test_cli.py fails until it does."""
+
+
+def _set_help() -> str:
+    lines = ["--set NAME=VALUE accepts, by layer (a criterion's names apply to that criterion):"]
+    for layer, names in SET_NAMES.items():
+        lines.append(textwrap.fill(names, width=100, initial_indent=f"  {layer}: ", subsequent_indent="      "))
+    return "\n".join(lines)
+
+
+def _epilog(*examples: str, with_set: bool = False) -> str:
+    text = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    return text + ("\n\n" + _set_help() if with_set else "")
 
 
 def _value(text: str):
@@ -30,6 +71,7 @@ def _value(text: str):
 
 
 def _overrides(pairs) -> dict:
+    from .errors import LsrlError  # here, not at the top: errors.py imports numpy, which --help does not need
     out = {}
     for pair in pairs or []:
         if "=" not in pair:
@@ -47,13 +89,23 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    from . import criteria
-    p = _Parser(prog="lsrl-lab", description=__doc__.splitlines()[0])
+    examples = [line.strip() for line in __doc__.split("\n\n")[1].splitlines()]  # the docstring's examples
+    p = _Parser(prog="lsrl-lab", description=textwrap.fill(DESCRIPTION, 100), epilog=_epilog(*examples),
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"lsrl-lab {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def command(name, summary, examples, with_set=False, **kwargs):
+        """A subcommand whose help ends with examples (and, where it takes --set, the names it accepts)."""
+        return sub.add_parser(name, help=summary, description=summary[0].upper() + summary[1:] + ".",
+                              epilog=_epilog(*examples, with_set=with_set),
+                              formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs)
+
     common = _Parser(add_help=False)
     common.add_argument("--env", default="gymic", help="environment: gymic, atari:<Game> (e.g. atari:Pong) or mujoco:<Task> (e.g. mujoco:Hopper); default gymic")
     common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
-                        help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000")
+                        help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000 "
+                             "(the names are listed below)")
 
     device = _Parser(add_help=False)
     device.add_argument("--device", default="auto", help="where the networks train: auto (a CUDA GPU when there "
@@ -70,10 +122,17 @@ def _parser() -> argparse.ArgumentParser:
                        "are the same at 1 and 2 (default: 1; keep jobs x threads <= cores)")
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
+    presets = "quick: minutes to an hour on a laptop; smoke: seconds; paper: the paper's budget, hours to days"
 
-    r = sub.add_parser("run", parents=[common, device], help="train one env x criterion x seed")
-    r.add_argument("--criterion", required=True, help=f"one of {', '.join(criteria.available())}")
-    r.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
+    r = command("run", "train one env x criterion x seed", [
+        "lsrl-lab run --env gymic --criterion feature                   # quick preset: minutes",
+        "lsrl-lab run --env atari:Pong --criterion feature --preset smoke",
+        "lsrl-lab run --env mujoco:Hopper --criterion info --set statistic=det total_steps=50000",
+        "lsrl-lab run --env gymic --criterion fix --preset paper        # prints its time on this machine first"],
+        with_set=True, parents=[common, device])
+    r.add_argument("--criterion", required=True, help=f"one of {', '.join(CRITERIA)}")
+    r.add_argument("--preset", default="quick", choices=PRESETS, help=f"{presets} (default: quick); paper "
+                   f"first times a smoke run and prints its estimate for this machine")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
     r.add_argument("--resume", action="store_true", help="continue from the run's newest checkpoint "
@@ -82,10 +141,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--keep-checkpoint", action="store_true", help="keep the final checkpoint (weights, replay, "
                    "optimizer) after the run folder is written")
 
-    c = sub.add_parser("compare", parents=[common, scale], help="several criteria x seeds, then Fig. 1 and the RSI table")
-    c.add_argument("--criteria", default=",".join(criteria.available()),
-                   help="comma-separated criteria (default: all six)")
-    c.add_argument("--preset", default="quick", help="paper, quick or smoke (default: quick)")
+    c = command("compare", "several criteria x seeds on one env, then Fig. 1 and the RSI table", [
+        "lsrl-lab compare --env gymic --seeds 0 1 --jobs 2",
+        "lsrl-lab compare --env atari:Pong --criteria none,feature --preset smoke",
+        "lsrl-lab compare --env gymic --criteria fix,feature --set n=500 sigma_f=0.98   # shared overrides"],
+        with_set=True, parents=[common, scale])
+    c.add_argument("--criteria", default=",".join(CRITERIA), help="comma-separated criteria (default: all six)")
+    c.add_argument("--preset", default="quick", choices=PRESETS, help=f"{presets} (default: quick)")
     c.add_argument("--seeds", type=int, nargs="+", default=[0])
     c.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     c.add_argument("--out", default=None, help="results folder (default: runs/compare-<env>-<preset>)")
@@ -94,31 +156,43 @@ def _parser() -> argparse.ArgumentParser:
                         "and continue unfinished ones from their checkpoints")
     c.add_argument("--overwrite", action="store_true", help="train every run again, replacing existing folders")
 
-    b = sub.add_parser("benchmark", parents=[scale], help="a whole domain: every env x criteria x seeds, then Table 1's row and its figures")
-    b.add_argument("--domain", required=True, choices=["gymic", "atari", "mujoco"])
+    b = command("benchmark", "a whole domain: every env x criteria x seeds, then Table 1's row and its figures", [
+        "lsrl-lab benchmark --domain mujoco --seeds 0 1 2 --jobs 2 --dry-run   # list the runs, train nothing",
+        "lsrl-lab benchmark --domain atari --envs Pong,Breakout --preset quick --seeds 0",
+        "lsrl-lab benchmark --domain atari --seeds 0 1 2 --shard 0/8           # machine 1 of 8"],
+        with_set=True, parents=[scale])
+    b.add_argument("--domain", required=True, choices=DOMAINS)
     b.add_argument("--envs", default=None, help="comma-separated subset of the domain's games or tasks "
                    "(default: all: the 56 games, the 6 tasks)")
-    b.add_argument("--criteria", default=",".join(criteria.available()), help="comma-separated (default: all six)")
-    b.add_argument("--preset", default="paper", help="paper, quick or smoke (default: paper)")
+    b.add_argument("--criteria", default=",".join(CRITERIA), help="comma-separated (default: all six)")
+    b.add_argument("--preset", default="paper", choices=PRESETS, help=f"{presets} (default: paper)")
     b.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     b.add_argument("--jobs", type=int, default=2, help="runs in parallel, one process each (default: 2)")
     b.add_argument("--shard", default="0/1", metavar="K/N", help="run only the K-th of N equal slices of "
                    "the run list (for N machines sharing one results folder); default 0/1: all")
     b.add_argument("--out", default=None, help="results folder (default: runs/benchmark-<domain>-<preset>)")
-    b.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[], help="override config fields by name")
+    b.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
+                   help="override config fields by name (the names are listed below)")
     b.add_argument("--dry-run", action="store_true", help="list the runs still to do and stop")
 
-    rp = sub.add_parser("report", help="Table 1's row, the per-task tables, the sigma sweep, the t-tests and "
-                        "the figures, from run folders")
+    rp = command("report", "Table 1's row, the per-task tables, the sigma sweep, the t-tests and the figures, "
+                 "from run folders", ["lsrl-lab report results/gymic",
+                                      "lsrl-lab report results/atari --score hns --out report-atari"])
     rp.add_argument("folders", nargs="+", help="folders of run folders, e.g. results/gymic")
     rp.add_argument("--out", default=None, help="where the tables and figures go (default: <folder>/report)")
     rp.add_argument("--score", default="raw", choices=["raw", "hns"], help="Atari: the scale of RSI's reward "
                     "test, raw game scores or human-normalised (default: raw)")
 
-    lb = sub.add_parser("lab", help="train your own criterion at the shipped runs' settings and place it in "
-                        "their Table 1 row")
-    lb.add_argument("file", help="a .py file defining a Criterion subclass")
-    lb.add_argument("--domain", default="gymic", choices=["gymic", "atari", "mujoco"])
+    lb = command("lab", "train your own criterion at the shipped runs' settings and place it in their Table 1 row", [
+        "lsrl-lab lab examples/my_criterion.py --dry-run                  # plan the GYMIC runs, train nothing",
+        "lsrl-lab lab examples/my_criterion.py --domain gymic --seeds 0",
+        "lsrl-lab lab examples/my_criterion.py --domain atari --envs Pong --dry-run",
+        "lsrl-lab lab examples/my_criterion.py --domain mujoco --envs Hopper --seeds 0"])
+    lb.add_argument("file", help="a .py file defining a Criterion subclass (e.g. examples/my_criterion.py)")
+    lb.add_argument("--domain", default="gymic", choices=DOMAINS, help="whose shipped results: gymic (the paper "
+                    "preset), atari (Pong, Breakout) or mujoco (Hopper, HalfCheetah), quick preset (default: gymic)")
+    lb.add_argument("--envs", default=None, help="comma-separated subset of the shipped games or tasks, e.g. Pong "
+                    "(default: every one the results hold)")
     lb.add_argument("--name", default=None, help="which criterion, if the file defines several")
     lb.add_argument("--results", default=None, help="the run folders to compare with (default: the shipped "
                     "results/<domain>)")
@@ -126,8 +200,10 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", default=None, help="where your runs go (default: runs/lab-<name>-<domain>)")
     lb.add_argument("--dry-run", action="store_true", help="check the comparison is fair, list the runs, stop")
 
-    e = sub.add_parser("exercises", help="instructors: new (scaffold an exercise), sync (the .ipynb twins), "
-                       "build (exercises/ from solutions/), check (everything up to date, no marker slips)")
+    e = command("exercises", "instructors: new (scaffold an exercise), sync (the .ipynb twins), build (exercises/ "
+                "from solutions/), check (everything up to date, no marker slips)",
+                ["lsrl-lab exercises new ex06_c51_projection", "lsrl-lab exercises sync",
+                 "lsrl-lab exercises build", "lsrl-lab exercises check"])
     e.add_argument("action", choices=["new", "sync", "build", "check"])
     e.add_argument("name", nargs="?", help="new: the exercise's name, e.g. ex06_c51_projection")
     e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
@@ -141,6 +217,7 @@ def _names(text: str) -> list[str]:
 
 def _out_dir(text: str | None, default: str) -> Path:
     """The results folder, checked before any work: not a file, its parent there, writable."""
+    from .errors import LsrlError
     out = Path(text or default)
     if out.exists() and not out.is_dir():
         raise LsrlError(f"--out {out} is a file (give a folder)")
@@ -156,10 +233,18 @@ def _out_dir(text: str | None, default: str) -> Path:
 
 
 def cmd_run(args) -> int:
+    from .batch import estimate_seconds, format_seconds
     from .config import make_config
-    from .runs import run_name, train
+    from .runs import checkpoint_folder, run_name, train
     cfg = make_config(args.env, args.criterion, preset=args.preset, seed=args.seed, **_overrides(args.set))
     run_dir = _out_dir(args.out, "runs") / run_name(cfg)
+    fresh = args.overwrite or not (run_dir.exists() or checkpoint_folder(run_dir).exists())
+    if cfg.preset == "paper" and fresh:  # hours to days: say how long before it starts
+        print(f"the paper preset: {cfg.total_steps:,} env steps; timing 1,500 steps of {cfg.env}/{cfg.criterion} "
+              f"first ...", flush=True)
+        print(f"about {format_seconds(estimate_seconds(cfg, device=args.device))} of training on this machine "
+              f"(evaluations add to it); Ctrl-C stops it and --resume continues it; --preset quick is the short "
+              f"budget", flush=True)
     result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint,
                    device=args.device)
     s = result.summary()
@@ -214,6 +299,7 @@ def _scale(args) -> dict:
 
 
 def _shard(text: str) -> tuple[int, int]:
+    from .errors import LsrlError
     try:
         k, n = (int(x) for x in text.split("/"))
     except ValueError:
@@ -248,6 +334,7 @@ def cmd_benchmark(args) -> int:
 
 
 def cmd_report(args) -> int:
+    from .errors import LsrlError
     from .reporting import report
     for folder in args.folders:
         if not Path(folder).is_dir():
@@ -259,16 +346,18 @@ def cmd_report(args) -> int:
 
 def cmd_lab(args) -> int:
     from .criterion_lab import lab, load_criterion_file
-    from .runs import run_name
     cls = load_criterion_file(args.file, args.name)
     out = None if args.out is None else _out_dir(args.out, args.out)
-    result = lab(cls, args.domain, results=args.results, seeds=args.seeds, out=out, dry_run=args.dry_run)
+    result = lab(cls, args.domain, results=args.results, envs=_names(args.envs) if args.envs else None,
+                 seeds=args.seeds, out=out, dry_run=args.dry_run)
     plan = result.plan
+    envs = list(dict.fromkeys(c.env for c in plan.configs))
+    seeds = sorted({c.seed for c in plan.configs})
     print(f"{cls.name}: {len(plan.configs)} run(s) at the settings of {len(plan.shipped)} shipped runs "
-          f"({plan.configs[0].preset} preset, {plan.configs[0].total_steps:,} steps, seeds "
-          f"{', '.join(str(c.seed) for c in plan.configs)}) into {plan.out}")
+          f"({plan.configs[0].preset} preset, {plan.configs[0].total_steps:,} steps, {', '.join(envs)}, seeds "
+          f"{', '.join(map(str, seeds))}) into {plan.out}")
     if args.dry_run:
-        print("\n".join(f"  {run_name(c)}" for c in plan.configs))
+        print("\n".join(f"  {name}" for name in plan.names))
         return 0
     print(result.table)
     print(result.text)
@@ -278,6 +367,7 @@ def cmd_lab(args) -> int:
 
 def cmd_exercises(args) -> int:
     from . import course
+    from .errors import LsrlError
     if args.action == "new":
         if not args.name:
             raise LsrlError("exercises new needs a name (e.g. lsrl-lab exercises new ex06_c51_projection)")
@@ -309,6 +399,7 @@ def main(argv=None) -> int:
         args = _parser().parse_args(argv)
     except SystemExit as e:  # --help (0) or a one-line usage error (2), already printed
         return int(e.code or 0)
+    from .errors import LsrlError
     try:
         commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises,
                     "report": cmd_report, "lab": cmd_lab}

@@ -2,18 +2,22 @@
 exit code 2, nothing written. One row per case a user found; add a row whenever a user finds a new one."""
 
 import re
+import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
 
 import lsrl_lab
+from lsrl_lab import batch
 from lsrl_lab.cli import main
 from lsrl_lab.errors import LsrlError
 from lsrl_lab.runs import load_run, save_run
 
 RUN = ["run", "--env", "gymic", "--preset", "smoke"]
 COMPARE = ["compare", "--env", "gymic", "--preset", "smoke", "--jobs", "1"]
+EXAMPLE = str(Path(__file__).resolve().parents[1] / "examples" / "my_criterion.py")  # the README's criterion file
 
 CLI_CASES = [
     # wrong types
@@ -42,7 +46,11 @@ CLI_CASES = [
     (["run", "--env", "atari:Pongg", "--criterion", "none"], "unknown Atari game 'Pongg'"),
     (["run", "--env", "pong", "--criterion", "fix"], r"unknown env 'pong' \(did you mean 'atari:Pong'\? use 'gymic'"),
     (RUN + ["--criterion", "fix", "--set", "sigma_f=0.5"], "'sigma_f' is a parameter of criterion 'feature'"),
-    (RUN[:-2] + ["--preset", "huge", "--criterion", "none"], "unknown preset 'huge'"),
+    (RUN[:-2] + ["--preset", "huge", "--criterion", "none"], "argument --preset: invalid choice: 'huge'"),
+    (COMPARE[:3] + ["--preset", "bogus"], "argument --preset: invalid choice: 'bogus'"),
+    (["benchmark", "--domain", "gymic", "--preset", "Paper", "--dry-run"], "argument --preset: invalid choice"),
+    (["lab", EXAMPLE, "--domain", "atari", "--envs", "Seaquest", "--dry-run"],
+     r"atari:Seaquest: not among the shipped atari runs .* \(choose from Breakout, Pong\)"),
     (RUN + ["--criterion", "fix", "--set", "bogus=1"], "unknown config field 'bogus'"),
     (RUN + ["--criterion", "fix", "--set", "n"], "--set takes name=value"),
     (["benchmark", "--domain", "pong"], "invalid choice: 'pong'"),
@@ -164,3 +172,88 @@ def test_a_missing_extra_names_both_install_commands(monkeypatch, module, env, e
     with pytest.raises(LsrlError) as e:
         lsrl_lab.envs.make_env(env)
     assert f'pip install "lsrl_lab[{extra}]"' in str(e.value) and f'pip install -e ".[{extra}]"' in str(e.value)
+
+
+# --- the traps a new user hit: each row fails if its trap comes back ----------------------------------------
+
+class _Started(Exception):
+    """Raised by a stand-in for `train`: the command got as far as training."""
+
+
+def _stand_in_train(monkeypatch, capsys):
+    """Replace `train` for the CLI's run command; it records the config and what was printed before it."""
+    calls = []
+
+    def train(config, *args, **kwargs):
+        calls.append((config, capsys.readouterr().out))
+        raise _Started
+    monkeypatch.setattr(lsrl_lab.runs, "train", train)
+    return calls
+
+
+def test_run_without_preset_trains_quick_not_the_paper_budget(tmp_path, monkeypatch, capsys):
+    """`run --env atari:Pong --criterion feature` once started the paper preset: 3M agent steps, ~16 h."""
+    monkeypatch.chdir(tmp_path)
+    calls = _stand_in_train(monkeypatch, capsys)
+    with pytest.raises(_Started):
+        main(["run", "--env", "atari:Pong", "--criterion", "feature"])
+    (config, _), = calls
+    assert config.preset == "quick" and config.total_steps == 100_000
+
+
+def test_run_with_the_paper_preset_prints_its_estimate_first(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    calls = _stand_in_train(monkeypatch, capsys)
+    monkeypatch.setattr(batch, "estimate_seconds", lambda config, device="auto": 57_600.0)
+    with pytest.raises(_Started):
+        main(["run", "--env", "atari:Pong", "--criterion", "feature", "--preset", "paper"])
+    (config, printed), = calls
+    assert config.preset == "paper" and "3,000,000 env steps" in printed and "about 16.0 h" in printed
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["run", "--help"], ["compare", "--help"],
+                                  ["benchmark", "--help"], ["report", "--help"], ["lab", "--help"],
+                                  ["exercises", "--help"]])
+def test_help_and_version_import_neither_torch_nor_numpy(argv):
+    """Every --help took 4-5 s and 290 MB: building the parser imported torch."""
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "lsrl_lab.cli", *argv],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    imported = {line.rsplit("|", 1)[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
+    assert "lsrl_lab" in imported and not imported & {"torch", "numpy", "gymnasium", "matplotlib"}
+    if argv == ["--version"]:
+        assert done.stdout == f"lsrl-lab {lsrl_lab.__version__}\n"
+
+
+@pytest.mark.parametrize("domain, runs", [
+    ("gymic", ["gymic-doubling-paper-seed0", "gymic-doubling-paper-seed1", "gymic-doubling-paper-seed2"]),
+    ("atari", ["atari-Breakout-doubling-quick-seed0", "atari-Pong-doubling-quick-seed0"]),
+    ("mujoco", ["mujoco-HalfCheetah-doubling-quick-seed0", "mujoco-HalfCheetah-doubling-quick-seed1",
+                "mujoco-Hopper-doubling-quick-seed0", "mujoco-Hopper-doubling-quick-seed1"]),
+])
+def test_lab_dry_run_plans_a_new_criterion_file_against_the_shipped_results(domain, runs, tmp_path, monkeypatch,
+                                                                           capsys):
+    """`lab my_criterion.py --dry-run` always ended "unknown criterion"; --domain atari and mujoco were
+    always refused against the shipped results (two games, two tasks) with an error blaming the budget."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["lab", EXAMPLE, "--domain", domain, "--dry-run"]) == 0, capsys.readouterr().err
+    printed = capsys.readouterr().out
+    assert printed.splitlines()[1:] == [f"  {name}" for name in runs]
+    assert "doubling" not in lsrl_lab.criteria.available() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+@pytest.mark.parametrize("module, env, extra", [("ale_py", "atari:Pong", "atari"), ("mujoco", "mujoco:Hopper", "mujoco")])
+def test_a_missing_extra_is_refused_once_before_any_run(module, env, extra, jobs, tmp_path, monkeypatch, capsys):
+    """Without the Atari extra, `compare --env atari:Pong` started all six runs and printed the same install
+    hint six times."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(sys.modules, module, None)  # as if the extra were not installed
+
+    def started(*args, **kwargs):
+        raise AssertionError("a run started")
+    monkeypatch.setattr(batch, "train", started)
+    monkeypatch.setattr(batch, "_pool", started)
+    rc = main(["compare", "--env", env, "--preset", "smoke", "--jobs", jobs])
+    _assert_one_clear_line(capsys, rc, f'{env} needs the {extra} extra .*pip install -e "\\.\\[{extra}\\]"')
+    assert list(tmp_path.iterdir()) == []

@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from lsrl_lab.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,3 +78,77 @@ def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkey
     # a subset of the criteria without None (run on its own, e.g. one per core): no table, no error
     assert main([a if a != "none,fix" else "fix" for a in argv]) == 0
     assert "2 runs are finished" in (printed := capsys.readouterr().out) and "Table 1 needs the None runs" in printed
+
+
+# --- the parser's static tables, the estimate and the batch bar ------------------------------------------
+
+def test_the_clis_static_tables_are_the_registrys_and_make_configs_names():
+    """--help builds without torch from static tables: they must list what the library really accepts."""
+    import re
+
+    import lsrl_lab
+    from lsrl_lab import cli, criteria
+    from lsrl_lab.errors import LsrlError
+
+    assert list(cli.CRITERIA) == criteria.available()
+    assert set(cli.PRESETS) == set(lsrl_lab.config.PRESETS["gymic"]) == set(lsrl_lab.config.PRESETS["mujoco"])
+    agents = {"gymic": "agent, gymic and atari (Rainbow)", "atari": "agent, gymic and atari (Rainbow)",
+              "mujoco": "agent, mujoco (SAC)"}
+    for env, domain in (("gymic", "gymic"), ("atari:Pong", "atari"), ("mujoco:Hopper", "mujoco")):
+        for criterion in cli.CRITERIA:
+            with pytest.raises(LsrlError) as e:  # make_config lists its valid names in the error
+                lsrl_lab.make_config(env, criterion, preset="smoke", no_such_field=1)
+            listed = re.search(r"valid fields: run: (.*); agent: (.*); criterion '\w+': (.*)\)$", str(e.value)).groups()
+            run, agent, crit = (set(part.split(", ")) - {"none"} for part in listed)
+            assert run == set(cli.SET_NAMES["run (every domain)"].split())
+            assert agent == set(cli.SET_NAMES[agents[domain]].split()), domain
+            assert crit == set(cli.SET_NAMES.get(f"criterion {criterion}", "").split()), criterion
+
+
+def test_every_subcommand_help_has_examples_and_the_set_names(capsys):
+    assert main(["--help"]) == 0
+    top = capsys.readouterr().out
+    assert "Reinforcement Learning', and place a criterion of your own among the shipped results." in top
+    for command in ("run", "compare", "benchmark", "report", "lab", "exercises"):
+        assert main([command, "--help"]) == 0
+        text = capsys.readouterr().out
+        assert f"examples:\n  lsrl-lab {command} " in text, command
+        if command in ("run", "compare", "benchmark"):
+            assert "{paper,quick,smoke}" in text
+            assert "criterion feature: batch_size recent" in text and "agent, mujoco (SAC): lr alpha" in text
+
+
+def test_estimate_seconds_times_a_smoke_run_and_scales_it_to_the_budget():
+    import lsrl_lab
+    from lsrl_lab.batch import estimate_seconds, format_seconds
+    paper = lsrl_lab.make_config("gymic", "fix", preset="paper")
+    seconds = estimate_seconds(paper, device="cpu")
+    assert 1 < seconds < 100_000          # 100K env steps at 1 to 100,000 env steps/s
+    assert [format_seconds(s) for s in (40, 720, 57_600, 190_000)] == ["40 s", "12 min", "16.0 h", "2.2 days"]
+
+
+def test_the_batch_bar_counts_the_env_steps_of_runs_in_progress(monkeypatch):
+    """The bar of `compare --jobs 2` advances while runs train (it sat at 0/6 for minutes when it
+    counted finished runs only), and reporting steps leaves every run's numbers as they are."""
+    import tqdm.auto
+
+    import lsrl_lab
+    from lsrl_lab import batch
+    from conftest import assert_same_run
+
+    seen = []
+
+    class Recording(tqdm.auto.tqdm):
+        def update(self, n=1):
+            super().update(n)
+            seen.append((self.n, self.total))
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Recording)
+    monkeypatch.setattr(batch, "POLL_S", 0.02)
+    configs = [lsrl_lab.make_config("gymic", c, preset="smoke", total_steps=1_500, learning_starts=200)
+               for c in ("none", "fix")]
+    pooled = lsrl_lab.compare(configs, None, jobs=2, progress=True)
+    assert {total for _, total in seen} == {3_000}                    # the env steps of both runs
+    assert seen[-1][0] == 3_000 and any(0 < n < 1_500 for n, _ in seen)  # seen mid-run, not only at the end
+    for a, b in zip(pooled, lsrl_lab.compare(configs, None, jobs=1, progress=False)):
+        assert_same_run(a, b)
