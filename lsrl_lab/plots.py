@@ -66,30 +66,63 @@ def _steps_axis(ax, xlabel=True):
     ax.xaxis.set_major_formatter(FuncFormatter(step_label))
 
 
+def _curves(runs) -> dict[str, np.ndarray]:
+    """What the figures draw of a group of runs: the evaluation steps, the seed-mean and std of the
+    evaluation returns, and the seed-mean switching cost on a 400-point grid of env steps."""
+    n = min(len(r.eval_curve) for r in runs)
+    returns = np.array([r.eval_curve[:n, 1] for r in runs])
+    grid = np.linspace(0, runs[0].config.total_steps, 400)
+    return {"steps": runs[0].eval_curve[:n, 0], "mean": returns.mean(0), "std": returns.std(0), "grid": grid,
+            "cost": np.array([r.cost_curve(grid) for r in runs]).mean(0)}
+
+
+def identical_groups(groups: dict[str, list]) -> list[list[str]]:
+    """The labels whose drawn curves coincide exactly (reward and switching cost), e.g. [["None", "Visitation"]]:
+    one line lies under the other, so the figures say so."""
+    curves = {name: _curves(runs) for name, runs in groups.items()}
+    found: list[list[str]] = []
+    for name, c in curves.items():
+        same = next((g for g in found if all(np.array_equal(c[k], curves[g[0]][k]) for k in c)), None)
+        if same is not None:
+            same.append(name)
+        else:
+            found.append([name])
+    return [g for g in found if len(g) > 1]
+
+
+def identical_note(groups: dict[str, list]) -> str:
+    """"None = Visitation (identical)" for each set of coinciding curves; "" when none coincide."""
+    return "; ".join(" = ".join(g) + " (identical)" for g in identical_groups(groups))
+
+
 def _draw_reward(ax, runs, color, name):
     """Seed-mean (± std) evaluation curve of a group of runs."""
-    steps = runs[0].eval_curve[:, 0]
-    n = min(len(r.eval_curve) for r in runs)
-    curves = np.array([r.eval_curve[:n, 1] for r in runs])
-    mean = curves.mean(0)
-    ax.plot(steps[:n], mean, color=color, label=name)
+    c = _curves(runs)
+    ax.plot(c["steps"], c["mean"], color=color, label=name)
     if len(runs) > 1:
-        ax.fill_between(steps[:n], mean - curves.std(0), mean + curves.std(0), color=color, alpha=0.15)
+        ax.fill_between(c["steps"], c["mean"] - c["std"], c["mean"] + c["std"], color=color, alpha=0.15)
 
 
 def _draw_cost(ax, runs, color, name):
-    grid = np.linspace(0, runs[0].config.total_steps, 400)
-    cost = np.array([r.cost_curve(grid) for r in runs]).mean(0)
-    ax.plot(grid, np.maximum(cost, 0.8), color=color, label=name)  # 0.8: zero on a log axis
+    c = _curves(runs)
+    ax.plot(c["grid"], c["cost"], color=color, label=name)
 
 
-def _style_pair(top, bottom, ylabel="evaluation return\n(deployed policy)", legend=True):
+def _cost_axis(ax, linthresh: float = 1.0):
+    """Log above `linthresh`, linear below it down to 0: a zero cost lies on the axis, not under it."""
+    ax.set_yscale("symlog", linthresh=linthresh, linscale=0.5)
+    ax.set_ylim(bottom=0)
+
+
+def _style_pair(top, bottom, ylabel="evaluation return\n(deployed policy)", legend=True, note=""):
     top.set_ylabel(ylabel)
     if legend:
+        if note:  # an empty handle: the note reads as the legend's last entry
+            top.plot([], [], " ", label=note)
         top.legend(fontsize=8, ncol=3)
     top.grid(alpha=0.3)
     _steps_axis(top, xlabel=False)
-    bottom.set_yscale("log")
+    _cost_axis(bottom)
     bottom.set_ylabel("switching cost")
     _steps_axis(bottom)
     bottom.grid(alpha=0.3, which="both")
@@ -100,11 +133,12 @@ def plot_comparison(results, path=None, title: str | None = None):
     plt = _pyplot(path)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 2]})
-    for name, runs in _group(results).items():
+    groups = _group(results)
+    for name, runs in groups.items():
         color = color_of(runs[0])
         _draw_reward(top, runs, color, name)
         _draw_cost(bottom, runs, color, name)
-    _style_pair(top, bottom)
+    _style_pair(top, bottom, note=identical_note(groups))
     if title:
         top.set_title(title)
     return _finish(fig, path)
@@ -132,10 +166,14 @@ def plot_grid(results, envs=None, path=None, ncols: int = 4, title: str | None =
     colors = {name: color_of(runs[0]) or f"C{k}" for k, (name, runs) in enumerate(shown.items())}
     for i, env in enumerate(envs):
         top, bottom = axes[2 * (i // ncols), i % ncols], axes[2 * (i // ncols) + 1, i % ncols]
-        for name, runs in _group(by_env[env]).items():
+        groups = _group(by_env[env])
+        for name, runs in groups.items():
             _draw_reward(top, runs, colors[name], name)
             _draw_cost(bottom, runs, colors[name], name)
         _style_pair(top, bottom, ylabel="return" if i % ncols == 0 else "", legend=False)
+        note = identical_note(groups)
+        if note:  # one line under another: say so in the panel
+            top.text(0.02, 0.98, note, transform=top.transAxes, fontsize=7, va="top")
         if i % ncols:
             bottom.set_ylabel("")
         top.set_title(env.partition(":")[2] or env, fontsize=10)
@@ -190,11 +228,12 @@ def plot_atari_summary(results, path=None, title: str | None = None):
     for name, s in summary.items():
         color = criteria.get(s["criterion"]).color
         left.plot(s["steps"], s["hns"], color=color, label=name)
-        right.plot(s["steps"], np.maximum(s["cost"], 1e-5), color=color, label=name)
+        right.plot(s["steps"], s["cost"], color=color, label=name)
     games = max(s["games"] for s in summary.values())
     left.set_ylabel(f"human-normalised score\n(mean over {games} game{'s' * (games > 1)})")
     right.set_ylabel("switching cost / None's")
-    right.set_yscale("log")
+    positive = [c[c > 0].min() for c in (s["cost"] for s in summary.values()) if (c > 0).any()]
+    _cost_axis(right, linthresh=10.0 ** np.floor(np.log10(min(positive, default=1.0))))  # 0: on the axis
     for ax in (left, right):
         _steps_axis(ax)
         ax.grid(alpha=0.3, which="both")

@@ -56,12 +56,12 @@ def test_atari_summary_needs_none_for_every_game(atari_runs):
 
 def test_figures_are_drawn(atari_runs, tmp_path):
     fig = plots.plot_atari_summary(atari_runs, tmp_path / "fig3.png")
-    assert len(fig.axes) == 2 and fig.axes[1].get_yscale() == "log"
+    assert len(fig.axes) == 2 and fig.axes[1].get_yscale() == "symlog"
     assert (tmp_path / "fig3.png").stat().st_size > 10_000
     fig = plots.plot_grid(atari_runs, envs=["atari:Breakout", "atari:Pong"], path=tmp_path / "fig4.png", ncols=2)
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
     assert titles == ["Breakout", "Pong"]
-    assert sum(ax.get_yscale() == "log" for ax in fig.axes) == 2  # one cost panel per game
+    assert sum(ax.get_yscale() == "symlog" for ax in fig.axes) == 2  # one cost panel per game
     # each reward panel holds one line per criterion
     assert [len(ax.get_lines()) for ax in fig.axes if ax.get_title()] == [2, 2]
     with pytest.raises(LsrlError, match="Seaquest"):
@@ -119,3 +119,32 @@ def test_atari_rsi_score_scale_is_explicit_and_can_flip_the_reward_test():
         summarize_domain(runs, score="normalised")
     with pytest.raises(LsrlError, match="Atari games only"):
         summarize_domain([_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10])], score="hns")
+
+
+def test_coinciding_curves_are_named_in_the_legend_and_the_panels():
+    """On GYMIC, Visitation's runs are None's exactly: its line hid under None's and nothing said so."""
+    curve, switches = [(0, 1.0), (50, 2.0), (100, 3.0)], [10, 20, 30]
+    runs = [_run("gymic", "none", curve, switches), _run("gymic", "visitation", curve, switches),
+            _run("gymic", "fix", curve, [50, 100])]
+    assert plots.identical_groups(plots._group(runs)) == [["None", "Visitation"]]
+    fig = plots.plot_comparison(runs)
+    assert "None = Visitation (identical)" in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    fig = plots.plot_grid(runs + [_run("atari:Pong", "none", curve, switches),
+                                  _run("atari:Pong", "visitation", curve, [10])], ncols=2)
+    notes = {ax.get_title(): [t.get_text() for t in ax.texts] for ax in fig.axes if ax.get_title()}
+    assert notes == {"gymic": ["None = Visitation (identical)"], "Pong": []}
+    fig = plots.plot_comparison(runs[::2])  # nothing coincides: no note
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["None", "FIX_100"]
+
+
+def test_a_zero_switching_cost_is_drawn_on_the_cost_axis(atari_runs):
+    """A run that never switched was drawn at 0.8 on a log axis, below the axis's 1: now the cost axes
+    are linear below 1 (symlog), and 0 is their bottom."""
+    runs = [_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10, 20]), _run("gymic", "fix", [(0, 1.0), (100, 2.0)], [])]
+    bottom = plots.plot_comparison(runs).axes[1]
+    never = next(line for line in bottom.get_lines() if line.get_label() == "FIX_100")
+    assert bottom.get_yscale() == "symlog" and bottom.get_ylim()[0] == 0
+    assert set(never.get_ydata()) == {0.0}
+    right = plots.plot_atari_summary(atari_runs).axes[1]  # Feature: no switch before step 50
+    feature = next(line for line in right.get_lines() if line.get_label() == "Feature")
+    assert right.get_yscale() == "symlog" and right.get_ylim()[0] == 0 and feature.get_ydata().min() == 0
