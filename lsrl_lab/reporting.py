@@ -29,7 +29,7 @@ import numpy as np
 from . import criteria, metrics, plots
 from .envs import domain_of
 from .errors import LsrlError
-from .results import domain_table, format_domain_table, group_by_env, summarize_domain
+from .results import domain_table, format_domain_table, group_by_env, row_of, summarize_domain
 from .runs import RunResult, load_runs
 
 __all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table", "fluctuation_table"]
@@ -86,14 +86,13 @@ def coverage(runs: list[RunResult]) -> str:
     tasks: dict[str, dict[str, int]] = {}
     for r in runs:
         counts = tasks.setdefault(r.config.env.partition(":")[2] or r.config.env, {})
-        counts[r.config.criterion] = counts.get(r.config.criterion, 0) + 1
+        counts[row_of(r)] = counts.get(row_of(r), 0) + 1
     return "; ".join(f"{task}: " + ", ".join(f"{c} x{counts[c]}" for c in _ordered(counts))
                      for task, counts in tasks.items())
 
 
 def _ordered(names) -> list[str]:
-    order = {n: i for i, n in enumerate(criteria.available())}
-    return sorted(names, key=lambda n: order.get(n, len(order)))
+    return sorted(names, key=criteria.row_order)
 
 
 def _markdown(table: list[list]) -> str:
@@ -107,13 +106,6 @@ def _csv(table: list[list]) -> str:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerows(table)
     return buf.getvalue()
-
-
-def _label(name: str, params: dict | None = None) -> str:
-    try:
-        return criteria.get(name).display_label(params or {})
-    except LsrlError:  # a criterion that is not registered in this process
-        return name
 
 
 def _table1(runs: list[RunResult], score: str) -> tuple[list[dict], list[list]]:
@@ -136,11 +128,11 @@ def _table1(runs: list[RunResult], score: str) -> tuple[list[dict], list[list]]:
 def _per_task(runs: list[RunResult]) -> list[list]:
     """Tables 2/3 style: per task and criterion, R and C as seed mean ± std (population std over seeds)."""
     by_env = group_by_env(runs)
-    names = _ordered({r.config.criterion for r in runs})
+    names = _ordered({row_of(r) for r in runs})
     table = [["task", "criterion", "seeds", "reward R (last 10%)", "switching cost C"]]
     for env, env_runs in by_env.items():
         for name in names:
-            rs = [r for r in env_runs if r.config.criterion == name]
+            rs = [r for r in env_runs if row_of(r) == name]
             if not rs:
                 continue
             rewards = np.array([r.final_reward for r in rs])
@@ -155,13 +147,13 @@ def _fluctuation(runs: list[RunResult]) -> list[list]:
     protocol §5), its spread, and its ratio to None's on the same task; runs with a single evaluation
     have no change to measure and are left out (a criterion with no other run shows "-")."""
     table = [["task", "criterion", "seeds", "evaluations", "mean |change| between evaluations", "vs None"]]
-    names = _ordered({r.config.criterion for r in runs})
+    names = _ordered({row_of(r) for r in runs})
     for env, env_runs in group_by_env(runs).items():
         per = {n: np.array([metrics.fluctuation(r.eval_curve[:, 1]) for r in env_runs  # >= 2 evaluations
-                            if r.config.criterion == n and len(r.eval_curve) >= 2]) for n in names}
+                            if row_of(r) == n and len(r.eval_curve) >= 2]) for n in names}
         ref = float(per["none"].mean()) if len(per.get("none", [])) else float("nan")
         for n in names:
-            evals = sorted({len(r.eval_curve) for r in env_runs if r.config.criterion == n})
+            evals = sorted({len(r.eval_curve) for r in env_runs if row_of(r) == n})
             if not evals:
                 continue
             if not len(per[n]):
@@ -177,7 +169,7 @@ def _table1_runs(runs: list[RunResult]) -> tuple[list[RunResult], str]:
     """The runs Table 1 can average over, and what is left out: the tasks holding every criterion of the
     domain's runs; if no task holds them all, every task with the criteria they all share."""
     by_env = group_by_env(runs)
-    have = {env: {r.config.criterion for r in rs} for env, rs in by_env.items()}
+    have = {env: {row_of(r) for r in rs} for env, rs in by_env.items()}
     every = set().union(*have.values())
     complete = [env for env in by_env if have[env] == every]
     if complete:
@@ -187,7 +179,7 @@ def _table1_runs(runs: list[RunResult]) -> tuple[list[RunResult], str]:
         return keep, "; ".join(gaps)
     shared = set.intersection(*have.values())
     dropped = _ordered(every - shared)
-    return [r for r in runs if r.config.criterion in shared], f"criteria not run on every task: {', '.join(dropped)}"
+    return [r for r in runs if row_of(r) in shared], f"criteria not run on every task: {', '.join(dropped)}"
 
 
 def task_table(runs: list[RunResult]) -> str:
@@ -210,8 +202,8 @@ def _sigma_sweep(runs: list[RunResult], score: str, sigmas: Sequence[float]) -> 
 
 def _ttests(runs: list[RunResult]) -> list[list] | None:
     pooled: dict[str, list[float]] = {}
-    for name in _ordered({r.config.criterion for r in runs}):
-        pooled[name] = [float(r.switching_cost) for r in runs if r.config.criterion == name]
+    for name in _ordered({row_of(r) for r in runs}):
+        pooled[name] = [float(r.switching_cost) for r in runs if row_of(r) == name]
     if any(len(v) < 2 for v in pooled.values()):
         return None  # a t-test needs >= 2 runs per criterion
     names, p = metrics.welch_pvalues(pooled)

@@ -1,7 +1,8 @@
 """Tables over many runs: the RSI table of one env, and Table 1's row for a domain (paper Eq. 2, Table 1; protocol §5).
 
 Rows come in the paper's order (each criterion's `order`); a criterion that is not registered in this
-process sorts last.
+process sorts last. A row is a criterion, or a named ablation of one (`criteria.row`: the info runs in
+the paper text's form are the row "info-text", beside "info").
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ from . import criteria, metrics
 from .errors import LsrlError
 from .runs import RunResult
 
-__all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table", "domain_table", "group_by_env"]
+__all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table", "domain_table", "group_by_env",
+           "row_of"]
 
 
-def _paper_order() -> dict[str, int]:
-    return {name: i for i, name in enumerate(criteria.available())}
+def row_of(result: RunResult) -> str:
+    """The table row of a run: its criterion, or its criterion's named ablation ("info-text")."""
+    return criteria.row(result.config.criterion, result.config.criterion_params)
 
 
 def summarize(results: list[RunResult], reference: str = "none", sigma: float = 0.2) -> list[dict]:
@@ -27,16 +30,15 @@ def summarize(results: list[RunResult], reference: str = "none", sigma: float = 
     """
     by_crit: dict[str, list[RunResult]] = {}
     for r in results:
-        by_crit.setdefault(r.config.criterion, []).append(r)
+        by_crit.setdefault(row_of(r), []).append(r)
     if reference not in by_crit:
         raise LsrlError(f"RSI needs the {reference!r} runs as its reference; include criterion {reference!r}")
     ref = by_crit[reference]
     ref_reward = float(np.mean([r.final_reward for r in ref]))
     ref_cost = float(np.mean([r.switching_cost for r in ref]))
     env_steps = float(np.mean([r.config.total_steps - r.config.agent.learning_starts for r in ref]))
-    order = _paper_order()
     rows = []
-    for crit, runs in sorted(by_crit.items(), key=lambda item: order.get(item[0], len(order))):
+    for crit, runs in sorted(by_crit.items(), key=lambda item: criteria.row_order(item[0])):
         reward = float(np.mean([r.final_reward for r in runs]))
         cost = float(np.mean([r.switching_cost for r in runs]))
         rows.append({"criterion": crit, "seeds": len(runs), "reward": reward,
@@ -75,9 +77,8 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
         per_step = metrics.rsi_table(table, reference=reference, sigma=sigma, log=log, ref_cost=steps)
     except ValueError as e:
         raise LsrlError(f"cannot average RSI over the domain: {e}") from None
-    order = _paper_order()
     rows = []
-    for crit in sorted(measured, key=lambda c: order.get(c, len(order))):
+    for crit in sorted(measured, key=criteria.row_order):
         rel = [table[e][crit][1] / max(table[e][reference][1], 1.0) for e in table]
         row = {"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
                "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
@@ -109,7 +110,7 @@ def domain_table(results: list[RunResult], reference: str = "none",
     for env, runs in group_by_env(results).items():
         crits: dict[str, list[RunResult]] = {}
         for r in runs:
-            crits.setdefault(r.config.criterion, []).append(r)
+            crits.setdefault(row_of(r), []).append(r)
         if reference not in crits:
             raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
         table[env] = {c: (_reward(env, rs, score), float(np.mean([r.switching_cost for r in rs])))
@@ -120,7 +121,7 @@ def domain_table(results: list[RunResult], reference: str = "none",
 
 def _reward(env: str, runs: list[RunResult], score: str, criterion: str | None = None) -> float:
     """Seed-mean R of these runs (of `criterion`, if given), raw or human-normalised (Atari)."""
-    rewards = [r.final_reward for r in runs if criterion is None or r.config.criterion == criterion]
+    rewards = [r.final_reward for r in runs if criterion is None or row_of(r) == criterion]
     mean = float(np.mean(rewards))
     if score == "hns":
         if not env.startswith("atari:"):

@@ -22,7 +22,7 @@ from lsrl_lab.envs.gymic import (
     to_physical,
 )
 
-GYMIC_ID = "lsrl_lab/GYMIC-v0"  # registered by importing lsrl_lab
+GYMIC_ID = "lsrl_lab/GYMIC-v0"  # registered by importing lsrl_lab.envs
 
 ORIGINAL_FEATURES = [
     "ALBUMIN", "ANION GAP", "BANDS", "BICARBONATE", "BILIRUBIN", "BUN", "CHLORIDE", "CREATININE",

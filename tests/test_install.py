@@ -96,8 +96,15 @@ def test_pytest_without_the_dev_extra_stops_in_one_line(monkeypatch):
 
 
 def test_a_wheel_carries_the_results_and_the_license(tmp_path):
+    import shutil
+    source = tmp_path / "source"  # a copy: an in-tree build would leave build/ in the checkout
+    source.mkdir()
+    for name in ("pyproject.toml", "setup.py", "MANIFEST.in", "LICENSE", "README.md"):
+        shutil.copy2(ROOT / name, source / name)
+    for folder in ("lsrl_lab", "results"):
+        shutil.copytree(ROOT / folder, source / folder, ignore=shutil.ignore_patterns("__pycache__", "_results"))
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                    str(tmp_path), str(ROOT)], check=True, capture_output=True, cwd=tmp_path)
+                    str(tmp_path), str(source)], check=True, capture_output=True, cwd=tmp_path)
     (wheel,) = tmp_path.glob("lsrl_lab-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert any(n.startswith("lsrl_lab/_results/gymic/gymic-none-paper-seed0/") for n in names)

@@ -188,7 +188,8 @@ def test_every_table_quoted_in_the_results_readme_is_what_report_prints(tmp_path
     assert (tmp_path / f"{domain}_{table}.md").read_text().strip() == quoted
     assert (shipped_results(domain) / "report" / f"{domain}_{table}.md").read_text().strip() == quoted
     if domain == "gymic":
-        assert len(fresh.domains["gymic"].rows) == 6 and "18 runs" in fresh.domains["gymic"].budget
+        criteria_shown = {r["criterion"].partition("-")[0] for r in fresh.domains["gymic"].rows}  # info-text: info's
+        assert criteria_shown == {"none", "fix", "policy", "feature", "visitation", "info"}
 
 
 def test_the_fluctuation_table_by_hand_and_runs_with_one_evaluation():

@@ -8,7 +8,7 @@ Taught in notebooks/01_low_switching_cost_rl.
 
 from . import feature, fix, info, none, policy, visitation  # noqa: F401  (each registers itself)
 from .base import BatchCriterion, Criterion, Decision, StepInfo, Threshold
-from .registry import available, get, label, make, parameters, register, unregister
+from .registry import available, get, label, make, parameters, register, row, row_label, row_order, unregister
 
 __all__ = ["Criterion", "BatchCriterion", "Decision", "StepInfo", "Threshold", "available", "get", "label",
-           "make", "parameters", "register", "unregister"]
+           "make", "parameters", "register", "row", "row_label", "row_order", "unregister"]

@@ -101,6 +101,12 @@ class Criterion(abc.ABC):
         """The label of a run with these parameters (FIX_n overrides it to show n)."""
         return cls.label
 
+    @classmethod
+    def variant(cls, params: Mapping[str, Any]) -> str:
+        """The named ablation these parameters select, "" for the criterion itself. A variant's runs get a
+        table row of their own, "<name>-<variant>" (info with form="text" is the row "info-text")."""
+        return ""
+
     @abc.abstractmethod
     def decide(self, t: StepInfo) -> Decision:
         """Whether to deploy after env step t.step."""

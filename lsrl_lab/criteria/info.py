@@ -122,6 +122,10 @@ class Info(Criterion):
     def display_label(cls, params) -> str:
         return "Info (text)" if params.get("form") == "text" else cls.label
 
+    @classmethod
+    def variant(cls, params) -> str:
+        return "text" if params.get("form") == "text" else ""
+
     def bind(self, view, rng) -> None:
         super().bind(view, rng)
         self.hash = SimHash(view.obs_dim + (view.action_dim if self.joint else 0), self.hash_dim, rng)

@@ -50,6 +50,31 @@ def label(name: str, params: dict | None = None) -> str:
     return get(name).display_label(params or {})
 
 
+def row(name: str, params: dict | None = None) -> str:
+    """The table row a run of criterion `name` with these parameters belongs to: its name, or
+    "<name>-<variant>" for a named ablation (Criterion.variant; "info-text")."""
+    try:
+        variant = get(name).variant(params or {})
+    except LsrlError:  # a criterion that is not registered in this process
+        return name
+    return f"{name}-{variant}" if variant else name
+
+
+def row_order(row_name: str) -> tuple:
+    """Rows in the paper's order, a variant right after its criterion; unregistered names last."""
+    base, _, variant = row_name.partition("-")
+    order = available()
+    return (order.index(base) if base in order else len(order), variant)
+
+
+def row_label(row_name: str, params: dict | None = None) -> str:
+    """The label of a row: its criterion's label for these parameters (falls back to the row name)."""
+    try:
+        return get(row_name.partition("-")[0]).display_label(params or {})
+    except LsrlError:
+        return row_name
+
+
 def make(name: str, **params):
     """Build criterion `name` with parameters by their names, e.g. make("feature", sigma_f=0.97)."""
     cls = get(name)

@@ -5,7 +5,7 @@ CamelCase spelling ("atari:Pong", "atari:MontezumaRevenge"), and "mujoco:<Task>"
 HalfCheetah, Ant, Walker2d, Hopper and Humanoid (Gymnasium's v5 tasks). `make_env(name)` builds the
 training env, `make_env(name, evaluation=True)` the evaluation one (Atari: full games, no life-loss
 terminal). The bare envs are returned: no Gymnasium checker wrappers on the hot path.
-Importing lsrl_lab registers `gymnasium.make("lsrl_lab/GYMIC-v0")`.
+Importing lsrl_lab.envs (as making any config or env does) registers `gymnasium.make("lsrl_lab/GYMIC-v0")`.
 """
 
 from __future__ import annotations
