@@ -6,8 +6,19 @@ for each criterion, the check that a run's switch log follows that criterion's r
 """
 
 import numpy as np
+import pytest
+import torch
 
 from lsrl_lab.criteria.functional import is_power_of
+
+
+@pytest.fixture(scope="module")
+def one_thread():
+    """Tiny networks: extra threads only add synchronisation (and contention on a shared machine)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 def expected_switches(candidate_steps, update_steps, total):

@@ -17,13 +17,7 @@ from lsrl_lab.errors import LsrlError
 OBS_DIM, ACT_DIM = 3, 2
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny networks: extra threads only add synchronisation (and contention on a shared machine)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def small_config(**changes) -> SACConfig:

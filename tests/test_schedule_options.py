@@ -22,12 +22,7 @@ from lsrl_lab.criteria.visitation import Visitation
 from lsrl_lab.errors import LsrlError
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def step(k, end=False, obs=None, action=0, updates=1):
