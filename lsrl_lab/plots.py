@@ -26,6 +26,12 @@ def color_of(result) -> str | None:
     return criteria.get(result.config.criterion).color
 
 
+def linestyle_of(result) -> str:
+    """Solid for a criterion, dashed for a named ablation of it (criteria.row: info's text form), which
+    shares its criterion's colour."""
+    return "--" if criteria.row(result.config.criterion, result.config.criterion_params) != result.config.criterion else "-"
+
+
 def _group(results, key=label) -> dict[str, list]:
     """Runs grouped by `key`; grouped by criterion label, in the paper's order (for the legends)."""
     groups: dict[str, list] = {}
@@ -98,14 +104,14 @@ def identical_note(groups: dict[str, list]) -> str:
 def _draw_reward(ax, runs, color, name):
     """Seed-mean (± std) evaluation curve of a group of runs."""
     c = _curves(runs)
-    ax.plot(c["steps"], c["mean"], color=color, label=name)
+    ax.plot(c["steps"], c["mean"], color=color, ls=linestyle_of(runs[0]), label=name)
     if len(runs) > 1:
         ax.fill_between(c["steps"], c["mean"] - c["std"], c["mean"] + c["std"], color=color, alpha=0.15)
 
 
 def _draw_cost(ax, runs, color, name):
     c = _curves(runs)
-    ax.plot(c["grid"], c["cost"], color=color, label=name)
+    ax.plot(c["grid"], c["cost"], color=color, ls=linestyle_of(runs[0]), label=name)
 
 
 def _cost_axis(ax, linthresh: float = 1.0):
@@ -213,11 +219,12 @@ def atari_summary(results, points: int = 50) -> dict[str, dict[str, np.ndarray]]
             hns = np.mean([np.interp(grid, r.eval_curve[:, 0], human_normalized_score(game, r.eval_curve[:, 1]))
                            for r in group], axis=0)
             cost = np.mean([r.cost_curve(grid) for r in group], axis=0) / max(none_cost, 1.0)
-            entry = per_label.setdefault(name, {"hns": [], "cost": [], "criterion": group[0].config.criterion})
+            entry = per_label.setdefault(name, {"hns": [], "cost": [], "criterion": group[0].config.criterion,
+                                                "ls": linestyle_of(group[0])})
             entry["hns"].append(hns)
             entry["cost"].append(cost)
     return {name: {"steps": grid, "hns": np.mean(e["hns"], axis=0), "cost": np.mean(e["cost"], axis=0),
-                   "games": len(e["hns"]), "criterion": e["criterion"]} for name, e in per_label.items()}
+                   "games": len(e["hns"]), "criterion": e["criterion"], "ls": e["ls"]} for name, e in per_label.items()}
 
 
 def plot_atari_summary(results, path=None, title: str | None = None):
@@ -227,8 +234,8 @@ def plot_atari_summary(results, path=None, title: str | None = None):
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     for name, s in summary.items():
         color = criteria.get(s["criterion"]).color
-        left.plot(s["steps"], s["hns"], color=color, label=name)
-        right.plot(s["steps"], s["cost"], color=color, label=name)
+        left.plot(s["steps"], s["hns"], color=color, ls=s["ls"], label=name)
+        right.plot(s["steps"], s["cost"], color=color, ls=s["ls"], label=name)
     games = max(s["games"] for s in summary.values())
     left.set_ylabel(f"human-normalised score\n(mean over {games} game{'s' * (games > 1)})")
     right.set_ylabel("switching cost / None's")

@@ -148,3 +148,14 @@ def test_a_zero_switching_cost_is_drawn_on_the_cost_axis(atari_runs):
     right = plots.plot_atari_summary(atari_runs).axes[1]  # Feature: no switch before step 50
     feature = next(line for line in right.get_lines() if line.get_label() == "Feature")
     assert right.get_yscale() == "symlog" and right.get_ylim()[0] == 0 and feature.get_ydata().min() == 0
+
+
+def test_an_ablation_row_is_dashed_in_its_criterions_colour():
+    """Info's text form ("info-text") shares Info's colour; solid beside dashed tells them apart."""
+    runs = [_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10, 20]), _run("gymic", "info", [(0, 1.0), (100, 3.0)], [50])]
+    text = _run("gymic", "info", [(0, 1.0), (100, 1.5)], [])
+    text.config = make_config(env="gymic", criterion="info", preset="smoke", total_steps=100, learning_starts=0,
+                              form="text")
+    for ax in plots.plot_comparison(runs + [text]).axes:
+        style = {line.get_label(): (line.get_color(), line.get_linestyle()) for line in ax.get_lines()}
+        assert style["Info"][1] == "-" and style["Info (text)"] == (style["Info"][0], "--")
