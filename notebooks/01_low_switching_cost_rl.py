@@ -428,14 +428,21 @@ plt.show()
 # 2011 is offered as `statistic="det"`). The reference for h is the value Λ_h had at the **last
 # switch of any cause**;
 # since Λ_h only changes when h is visited, the library takes it lazily, on h's first visit after a
-# switch (see the module docstring of [`criteria/info.py`](../lsrl_lab/criteria/info.py)). We feed
-# the `Info` criterion a stream of ψ vectors directly (`reset_matrices(dim)`, then `observe_psi(h, psi)`
-# per step and `on_switch(k)` after each switch), with episodes of 3 timesteps, 4-bit hashes and 3
-# actions. Every step counts as having an update, so each "deploy" is a switch.
+# switch (see the module docstring of [`criteria/info.py`](../lsrl_lab/criteria/info.py)). This is
+# the paper's text, `form="text"` (λ = 1). The paper leaves λ and a zero or missing reference open,
+# so training runs default to the authors' released code ([protocol §2](../docs/protocol.md)):
+# `form="rainbow"` on GYMIC and Atari, `form="sac"` on MuJoCo (det(Λ_b + I)) — no λI, one Λ per
+# bucket of 10 timesteps, one reference per bucket stored at its own flags, checked at a bucket's last
+# timestep, and a bucket with no reference or a zero one flags. Lesson 03 (section 3.5) shows on Pong
+# why that matters: under a fixed policy the text form's Λ_h never reaches full rank, so λ_min stays λ.
+#
+# We feed the text form a stream of ψ vectors directly (`reset_matrices(dim)`, then
+# `observe_psi(h, psi)` per step and `on_switch(k)` after each switch), with episodes of 3 timesteps,
+# 4-bit hashes and 3 actions. Every step counts as having an update, so each "deploy" is a switch.
 
 # %%
 H, BITS, ACTIONS = 3, 4, 3
-info = criteria.make("info")
+info = criteria.make("info", form="text")
 info.reset_matrices(BITS + 1)                            # psi = [phi(x) (BITS signs), a]
 hash4 = SimHash(6, BITS, np.random.default_rng(3))
 rng = np.random.default_rng(4)
@@ -479,9 +486,10 @@ plt.show()
 # doubling it takes twice as many visits each time: the switches thin out geometrically (the log-log
 # axes make the spacing regular). A switch fired by one h also resets the references of the others —
 # the dashed threshold of each panel jumps (at that h's next visit) after every switch, red or grey.
-# With 3 timesteps the cost stays small; with hundreds of timesteps per episode (Atari) each h has its
-# own doubling sequence, and their union costs much more (Sec. 5.3: the information-gain variants
-# "produce substantially more policy updates"). Exercise `ex04_info_matrix` builds this criterion.
+# With 3 timesteps the cost stays small; with hundreds of timesteps per episode (Atari) there are many
+# such sequences (one per bucket of 10 timesteps in the authors' form), and their union costs much more
+# (Sec. 5.3: the information-gain variants "produce substantially more policy updates"). Exercise
+# `ex04_info_matrix` builds the text form.
 
 # %% [markdown]
 # ## 3. Summary of Algorithm 2
@@ -493,7 +501,7 @@ plt.show()
 # | Policy | δ = action mismatch (or KL for SAC) on B | δ ≥ σ_p | `criteria/policy.py`, `functional.action_mismatch` |
 # | Feature | sim(B), Eqs. 3–4 | sim(B) ≤ σ_f | `criteria/feature.py`, `functional.batch_similarity` |
 # | Visitation | n(φ(x_k), a_k) | n ∈ {1, 2, 4, …} | `criteria/visitation.py`, `functional.is_power_of` |
-# | Info | λ_min(Λ_h) | ≥ 2 × value at last switch | `criteria/info.py`, `functional.min_eigenvalue`, `doubled` |
+# | Info | λ_min(Λ_b) of a bucket of 10 timesteps (MuJoCo: det(Λ_b + I)) | ≥ 2 × the bucket's reference, or no or a zero reference (`form="text"`: λ_min(Λ_h) ≥ 2 × its value at the last switch) | `criteria/info.py`, `functional.min_eigenvalue`, `doubled` |
 #
 # The library uses the paper's inclusive thresholds (≥, ≤); the authors' code used strict ones. Other
 # differences between the paper and the released code are listed in
@@ -673,8 +681,11 @@ plt.show()
 #
 # 6. In section 2.4, raise `NOISE` from 0.001 to 0.5. How many distinct keys appear, and what happens
 #    to the switching cost? Relate this to Visitation ≈ None on GYMIC.
-# 7. In section 2.5, use `criteria.make("info", new_bucket_switch=True)` (the authors' code) and count
-#    the extra switches; then try `statistic="det"`. Which one thins out faster, and why?
+# 7. In section 2.5, use `criteria.make("info", form="text", new_bucket_switch=True)` (also switch on
+#    every newly reached h) and count the extra switches; then try `statistic="det"`. Which one thins
+#    out faster, and why? Then feed the same stream to the authors' form,
+#    `criteria.make("info", form="rainbow")`, with `info.observe_step(StepInfo(k, h, h == H - 1, None, 0, 1), psi)`
+#    in place of `observe_psi`: when does it check, and what do its per-bucket references hold?
 # 8. In section 2.3, find the ε at which sim(B) crosses σ_f = 0.97 for each layer. Which choice would
 #    switch more often on the same training run?
 # 9. In section 5, rerun the feature criterion with `sigma_f=0.98` and `check="periodic"` (the

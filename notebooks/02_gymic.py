@@ -501,9 +501,12 @@ print(f"4. Final rewards span {min(r['reward'] for r in s_row.values()):+.2f} ..
 # How to read these lines against the paper. Finding 1 comes from the hashed state–action pairs:
 # the 184 stacked inputs are continuous and noisy, so almost every (φ(x), a) with k = 32 sign bits
 # is new, its count reaches 1 — a "doubling" — at nearly every step, and Visitation deploys about as
-# often as None can (at most once per update). Finding 2 holds because λ_min(Λ_h) grows with *all*
-# the visits at timestep h: each doubling needs about as many new visits as all earlier ones
-# together, so Info's switches grow only logarithmically with K. Finding 3 depends on the budget:
+# often as None can (at most once per update). Finding 2 holds because Info (the authors' form,
+# [protocol §2](../docs/protocol.md): one Λ_b per bucket of 10 timesteps, one reference per bucket)
+# stops flagging a bucket at every check once its Σψψᵀ has full rank (33) and its reference is no
+# longer 0; from then on λ_min(Λ_b) grows with *all* the visits to the bucket, each doubling needs
+# about as many new visits as all earlier ones together, and Info's switches grow only
+# logarithmically with K. Finding 3 depends on the budget:
 # right after the warm-up the online network's features move fast and the feature criterion
 # switches often; later they move slowly, so expect its advantage over FIX to grow with K (compare
 # the full run with the smoke run). Finding 4 is why the paper's reward curves overlap and why R in
@@ -522,7 +525,9 @@ print(f"4. Final rewards span {min(r['reward'] for r in s_row.values()):+.2f} ..
 #    rerun Visitation here with `hash_dim=8`. How does the cost change, and why does a coarser hash
 #    help?
 # 3. **The info criterion** (`exercises/ex04_info_matrix`): implement the doubling rule with the lazy
-#    reference; rerun Info here with `bucket=10` (the authors' code) and compare the cost.
+#    reference (the paper's text); rerun Info here with `form="text"` (the default is the authors'
+#    `form="rainbow"`) and compare the cost. Lesson 03, section 3.5, shows why the text form rarely
+#    deploys.
 # 4. **RSI** (`exercises/ex02_rsi`): compute this run's RSI column by hand from the table's R and C
 #    columns, then check it with `lsrl_lab.metrics.rsi`.
 # 5. **FIX and Feature** (`exercises/ex01_fix_and_feature`) and the **silent bug**

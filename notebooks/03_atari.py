@@ -32,16 +32,20 @@
 #    PER, the count bonus, the frame-deduplicated replay and its memory arithmetic;
 # 3. train Rainbow on Pong under None, FIX and Feature and read their switch logs, forced
 #    deployments included (Sec. 4.3, reset-checking);
-# 4. record and plot the Fig. 2 diagnostic and say what a short run does and does not show;
-# 5. plan the 56-game × 6-criterion × 3-seed benchmark from costs measured on your own CPU, run it in
+# 4. show on Pong why the paper's text form of Info (Sec. 4.4) does not deploy under a fixed policy,
+#    and what the authors' form, the library's default, does instead (section 3.5);
+# 5. record and plot the Fig. 2 diagnostic and say what a short run does and does not show;
+# 6. plan the 56-game × 6-criterion × 3-seed benchmark from costs measured on your own CPU, run it in
 #    pieces, and draw Figs. 3 and 4 from its run folders.
 #
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI) and lesson 02 (Rainbow under the
 # criteria, `compare`, run folders). Some familiarity with DQN on Atari helps.
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
-# default): about 60–90 s (preset `smoke`: 800 agent steps per run, one seed; measured 56–74 s under
-# nbmake on a shared 2-core machine). `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
+# default): about 60–90 s on a quiet machine (preset `smoke`: 800 agent steps per run, one seed;
+# measured 56–74 s under nbmake on a shared 2-core machine; 213–233 s with four other busy processes).
+# Section 3.5's fixed-policy Pong episodes are 6 of them in `smoke` (13 s of those 213 s) and 12 in
+# `quick` (29 s measured, same load). `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
 # (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 33–36 hours** on a 2-core CPU
 # (None and its Fig. 2 probes first, ≈ 17 h; then FIX and Feature side by side, ≈ 16.4 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
@@ -62,6 +66,7 @@
 # | prioritised replay with frames stored once | [`lsrl_lab/replay.py`](../lsrl_lab/replay.py) |
 # | presets (App. B) and `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |
 # | `train`, `compare`, `load_runs`, `summarize`, run folders | [`lsrl_lab/runs.py`](../lsrl_lab/runs.py), [`batch.py`](../lsrl_lab/batch.py), [`results.py`](../lsrl_lab/results.py) |
+# | the info criterion's forms, `min_eigenvalue` | [`lsrl_lab/criteria/info.py`](../lsrl_lab/criteria/info.py), [`functional.py`](../lsrl_lab/criteria/functional.py) |
 # | the Fig. 2 probe, `update_differences` | [`lsrl_lab/diagnostics.py`](../lsrl_lab/diagnostics.py) |
 # | Figs. 2, 3 and 4 | [`lsrl_lab/plots.py`](../lsrl_lab/plots.py) |
 # | human-normalised score, RSI | [`lsrl_lab/metrics.py`](../lsrl_lab/metrics.py) |
@@ -89,6 +94,7 @@ if LSRL_SMOKE:
     FIG2_BATCH = 32         # ... on this many recent states (paper: 512)
     FIG2_RECENT = 500       # drawn from this many most recent transitions (paper: 10 000)
     TIMING_UPDATES = 8      # gradient updates timed in section 3.1
+    INFO_EPISODES = 6 if BUDGET == "smoke" else 12   # Pong episodes of section 3.5 (201 agent steps each)
 else:
     PRESET = "paper"        # the paper's protocol: 3M agent steps per run
     SEEDS = (0,)            # the paper has 3 seeds; (0, 1, 2) triples the cost
@@ -97,8 +103,10 @@ else:
     FIG2_BATCH = 512
     FIG2_RECENT = 10_000
     TIMING_UPDATES = 40
+    INFO_EPISODES = 30
 print(f"budget {BUDGET!r}:", f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
-      f" jobs {JOBS};", "about 60-90 s on a 2-core CPU" if LSRL_SMOKE else
+      f" jobs {JOBS}, {INFO_EPISODES} Pong episodes in section 3.5;",
+      "about 60-90 s on a quiet 2-core CPU (quick: about 15 s more)" if LSRL_SMOKE else
       "about 28-31 h on a 2-core CPU: 3M agent steps per run, ~14 h of one core each "
       "(section 3.1 prints an estimate for this machine before training)")
 
@@ -112,12 +120,14 @@ import gymnasium
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 import lsrl_lab
-from lsrl_lab import diagnostics, metrics, plots
+from lsrl_lab import criteria, diagnostics, metrics, plots
 from lsrl_lab.agents.rainbow import project_distribution
 from lsrl_lab.criteria import StepInfo
 from lsrl_lab.criteria.feature import feature_similarity
+from lsrl_lab.criteria.functional import min_eigenvalue
 from lsrl_lab.criteria.policy import policy_difference
 from lsrl_lab.envs import make_env
 from lsrl_lab.envs.atari import FRAME_SKIP, GAMES, MAX_FRAMES_PER_EPISODE, NOOP_MAX, SCREEN_SIZE
@@ -710,6 +720,133 @@ print(f"\nfeature: sigma_f {rule.sigma_f}, check={rule.check!r} (at episode ends
 # %%
 fig = plots.plot_comparison(results, title=f"{GAME}, Rainbow, preset {PRESET!r}, seeds {list(SEEDS)}")
 plt.show()
+
+# %% [markdown]
+# ### 3.5 Info on Pong: why the paper's text form does not deploy, and what the authors' form does
+#
+# The information-matrix criterion of Sec. 4.4 (Alg. 2) keeps, for each episode timestep h,
+# Λ_h = λI + Σ ψψᵀ over the visits at h, with ψ(x, a) = [φ(x), a] (k = 32 hash signs and the action
+# index, so 33 numbers), and switches when λ_min(Λ_h) doubles since the previous switch. λ_min(λI + S)
+# is exactly λ while S = Σψψᵀ has rank below 33, so the rule cannot fire before the ψ seen at one h
+# span all 33 directions. The paper leaves λ and a zero or missing reference open; the library offers
+# the paper's text as `form="text"` (λ = 1) and defaults to the authors' released code, `form="rainbow"`
+# on Atari ([protocol §2](../docs/protocol.md), [deviations](../docs/deviations.md), the info rows).
+#
+# Below, the deployed network of a fresh Rainbow agent (random init, greedy on expected Q) plays
+# `INFO_EPISODES` Pong episodes (seeds 0, 1, …, each cut after 201 agent steps), and every step goes
+# to both forms, bound to the same projection A. The policy stays fixed, which is what the text form
+# leads to: no switch, so the same policy, so no new directions. Every step is given as having an
+# update since the last deployment (`updates_since_deploy=1`), so the authors' form checks from the
+# first step and holds nothing.
+
+# %%
+info_cfg = lsrl_lab.make_config(GAME, "info", preset="smoke")
+assert info_cfg.criterion_params == {"form": "rainbow"}         # the Atari default is the authors' form
+i_env = make_env(GAME)
+i_agent = lsrl_lab.runs.build_agent(info_cfg, i_env)            # its deployed network: random init
+i_stack = FrameStack(i_agent.stack, i_env.observation_space.shape, i_agent.frame_dtype)
+text = criteria.make("info", form="text")                       # the paper's text: lambda = 1, one Lambda per h
+authors = criteria.make("info", form="rainbow")                 # the authors' Rainbow code
+for rule in (text, authors):
+    rule.bind(i_agent, np.random.default_rng(0))                 # the same A for both
+H_LAST, H_SHOW = 200, (0, 10, 50, 200)
+psi_at = {h: [] for h in H_SHOW}                                 # the text form's psi at these h, one per episode
+text_growth, text_switches, flags, checks, actions = [], 0, [], 0, set()
+start, k = time.perf_counter(), 0
+with threadpool_limits(limits=1, user_api="blas"):               # one BLAS thread, as train() runs
+    for episode in range(INFO_EPISODES):
+        obs = i_stack.reset(i_env.reset(seed=episode)[0])
+        for h in range(H_LAST + 1):
+            k += 1
+            action = i_agent.act(obs)
+            frame, _, terminated, truncated, _ = i_env.step(action)
+            step = StepInfo(step=k, h=h, episode_end=terminated or truncated, obs=obs, action=action,
+                            updates_since_deploy=1)
+            d = text.decide(step)
+            text_growth.append(d.statistic)
+            if d.switch:
+                text_switches += 1
+                text.on_switch(k)
+            d = authors.decide(step)
+            checks += d.statistic is not None                    # the authors' form traces only its checks
+            if d.switch:
+                flags.append((k, h, d.statistic))
+                authors.on_switch(k)
+            if h in psi_at:
+                psi_at[h].append(text.psi(obs, action))
+            actions.add(action)
+            if terminated or truncated:
+                break
+            obs = i_stack.push(frame)
+i_env.close()
+info_s = time.perf_counter() - start
+
+
+def rank(psis):
+    """The rank of the sum of psi psi^T over these psi."""
+    p = np.array(psis)
+    return int(np.linalg.matrix_rank(p.T @ p))
+
+
+rank_curve = {h: [rank(psi_at[h][:e]) for e in range(1, len(psi_at[h]) + 1)] for h in H_SHOW}
+for h in H_SHOW:                                                 # the last point is the criterion's own Lambda_h - I
+    assert rank_curve[h][-1] == np.linalg.matrix_rank(text.matrices[h] - text.lam * np.eye(text.dim))
+buckets = sorted(authors.matrices)
+bucket_rank = [int(np.linalg.matrix_rank(authors.matrices[b])) for b in buckets]
+print(f"{k} agent steps in {INFO_EPISODES} episodes ({info_s:.0f} s); greedy actions taken: {sorted(actions)}")
+print("rank of sum psi psi^T, text form, after the last episode:", {h: rank_curve[h][-1] for h in H_SHOW})
+
+# %%
+fig, (ax_t, ax_a) = plt.subplots(1, 2, figsize=(11, 3.6))
+for h, ms in zip(H_SHOW, (9, 7, 5, 3)):                         # shrinking markers: the lines overlap
+    ax_t.plot(range(1, len(rank_curve[h]) + 1), rank_curve[h], marker="o", ms=ms, label=f"h = {h}")
+ax_a.bar([10 * b for b in buckets], bucket_rank, width=8, align="edge", color="tab:purple",
+         label="Σψψᵀ of the bucket")
+for ax in (ax_t, ax_a):
+    ax.axhline(text.dim, color="k", ls="--", lw=1, label=f"k + 1 = {text.dim} (full rank)")
+    ax.set(ylim=(0, text.dim + 3), ylabel="rank")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center right")
+ax_t.set(xlabel="episodes (seeds 0, 1, …)", title="Text form: Σψψᵀ at timestep h")
+ax_a.set(xlabel="episode timestep h (buckets of 10)", title="Authors' form: Σψψᵀ per bucket")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# Left: under a fixed greedy policy the only randomness in Pong is the no-op start (1–30 frames, no
+# sticky actions, section 1.5), so there are at most 30 different episodes and the rank at any h is at
+# most 30 < 33 whatever the number of episodes; measured, it is the handful printed above, since the ψ
+# at one timestep mostly repeat. Right: a bucket pools 10 timesteps, so its Σψψᵀ sees more distinct ψ,
+# yet it stays below 33 too, as numpy's `matrix_rank` reads it (the last bar holds only h = 200, where
+# the episodes were cut).
+#
+# What each form makes of that:
+
+# %%
+print(f"text form (lam = {text.lam}): lambda_min(Lambda_h) =",
+      {h: round(min_eigenvalue(text.matrices[h], terms=text.visits[h]), 9) for h in H_SHOW})
+print(f"  growth factor since the reference, over all {len(text_growth)} steps: "
+      f"{min(text_growth):.9f} .. {max(text_growth):.9f} (switch at >= 2); switches: {text_switches}")
+print(f"authors' form: {checks} checks (at h = 9, 19, ..., 199 and episode ends), {len(flags)} flags")
+print("  first flags (agent step, h, growth):", flags[:3])
+print(f"  references stored in its {len(authors.reference)} buckets:", sorted(set(authors.reference.values())),
+      "| lambda_min of each bucket as min_eigenvalue reads it:",
+      sorted({min_eigenvalue(authors.matrices[b], terms=authors.visits[b]) for b in buckets}))
+
+# %% [markdown]
+# The **text form** compares λ_min(Λ_h) with its value at the last switch, and with no switch that
+# reference is λ = 1: λ_min stays at λ (to round-off) and the growth factor at 1 at every step, so it
+# never switches, the policy never changes, and the ψ never gain the directions it waits for.
+#
+# The **authors' form** has no λI, one Λ per bucket of 10 timesteps, and one reference per bucket,
+# stored at that bucket's own flags. It checks a bucket at its last timestep (and at episode ends),
+# and flags when the bucket has no reference yet (growth ∞), when its reference is 0, or when λ_min
+# has doubled since it. Here the first check of each bucket flags for lack of a reference; the flag
+# stores λ_min, which is 0 for a rank-deficient Σψψᵀ; a zero reference flags again at the next check.
+# So on this fixed stream it flags at every check. In a run it checks only once learning has started
+# (after Rainbow's 20K-step warm-up), a flag with no update since the last deployment waits for the
+# next update, and each deployment brings a new policy and new ψ; once a bucket's Σψψᵀ has full rank
+# its reference is positive, and it flags only when its λ_min has doubled since its last flag.
 
 # %% [markdown]
 # ## 4. The Fig. 2 diagnostic: one update, two distances

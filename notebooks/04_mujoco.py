@@ -422,19 +422,27 @@ print(f"{'after deploy():':<18} delta = {policy_crit.statistic(states):.4f}, "
 # * **visitation** hashes the concatenation [x; a] with its own projection (k = 32 bits of an
 #   (obs + action)-dimensional input), the authors' SAC choice — counting exact real-valued actions
 #   would never see a repeat;
-# * **info** puts the action vector itself into ψ, so Λ_h is (k + d_a) × (k + d_a).
+# * **info**, in its MuJoCo default `form="sac"` (the authors' SAC code, [protocol §2](../docs/protocol.md)),
+#   projects [x; a] jointly too, ψ = B·[x; a] with a raw k-row projection, so each Λ_b (one per bucket
+#   of 10 timesteps, no λI) is k × k whatever d_a; the paper's text, `form="text"`, puts the action
+#   vector itself into ψ = [φ(x), a], so its Λ_h is (k + d_a) × (k + d_a).
 
 # %%
 visit_crit = criteria.make("visitation")
-info_crit = criteria.make("info")
-for c in (visit_crit, info_crit):
+info_crit = criteria.make("info", form="sac")                   # make_config's MuJoCo default
+info_text = criteria.make("info", form="text")
+for c in (visit_crit, info_crit, info_text):
     c.bind(agent, np.random.default_rng(1))
+assert lsrl_lab.make_config(DEMO_ENV, "info").criterion_params == {"form": "sac"}
 print(f"visitation hashes [x; a]: SimHash({visit_crit.hash.input_dim} inputs -> {visit_crit.hash.hash_dim} bits)")
-print(f"info: psi = [phi(x) ({info_crit.hash_dim} signs), a ({agent.action_dim} numbers)] -> "
-      f"Lambda_h is {info_crit.dim} x {info_crit.dim}")
+print(f"info, form 'sac': psi = B [x; a] (SimHash({info_crit.hash.input_dim} inputs -> {info_crit.hash_dim} rows, raw)) "
+      f"-> Lambda_b is {info_crit.dim} x {info_crit.dim}")
+print(f"info, form 'text': psi = [phi(x) ({info_text.hash_dim} signs), a ({agent.action_dim} numbers)] -> "
+      f"Lambda_h is {info_text.dim} x {info_text.dim}")
 for task in ("Swimmer", "Humanoid"):
     d_a = make_env(f"mujoco:{task}").action_space.shape[0]
-    print(f"  {task}: Lambda_h is {info_crit.hash_dim + d_a} x {info_crit.hash_dim + d_a}")
+    print(f"  {task}: form 'text' Lambda_h is {info_text.hash_dim + d_a} x {info_text.hash_dim + d_a}, "
+          f"form 'sac' Lambda_b {info_crit.hash_dim} x {info_crit.hash_dim}")
 
 # %% [markdown]
 # How often does a hashed [x; a] repeat? Hash the 600 transitions the agent of section 2.1 collected
@@ -442,7 +450,7 @@ for task in ("Swimmer", "Humanoid"):
 
 # %%
 keys_xa = [visit_crit.key(x, a) for x, a in pairs]
-keys_x = [info_crit.hash.key(x) for x, _ in pairs]
+keys_x = [info_text.hash.key(x) for x, _ in pairs]
 print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pairs, {len(set(keys_x))} distinct hashed "
       f"states phi(x)")
 
@@ -598,8 +606,9 @@ counts = r.trace[:, 1]
 show("visitation", r, f"hashed pair new (count 1) at {np.mean(counts == 1):.1%} of the {len(counts)} env steps; "
      f"switches {r.switching_cost} vs None's {demo['none'].switching_cost} (at most one per burst)")
 r = demo["info"]
-show("info", r, f"largest growth of the statistic since its reference: {np.max(r.trace[:, 1]):.2f}x "
-     f"(switch at >= 2x); growth at the switches {np.round(r.switch_statistic, 2).tolist()}")
+growth = r.trace[:, 1]                            # det(Lambda_b + I) / its value at the bucket's reference
+show("info", r, f"{len(growth)} checks, {int(np.isinf(growth).sum())} of them on a bucket with no reference yet "
+     f"(growth inf); growth at the first switches {np.round(r.switch_statistic[:6], 1).tolist()} (flag at >= 2x)")
 
 # %% [markdown]
 # Reading them:
@@ -618,11 +627,14 @@ show("info", r, f"largest growth of the statistic since its reference: {np.max(r
 #   is capped only by the update schedule, so it sits on top of None. What the exponential schedule of
 #   Bai et al. (2019) bounds is the number of switches *per (state, action) pair*; with a hash under
 #   which almost every pair is new, that bound says nothing.
-# * **Info** waits for λ_min(Λ_h) to double. Λ_h starts at λI = I, and its smallest eigenvalue cannot
-#   grow before the ψ's seen at timestep h span all k + d_a directions — at least 35 visits to the
-#   same h on Hopper (each visit adds a rank-one term). Each episode visits h at most once, and early
-#   Hopper episodes are short, so the first switches come late; afterwards each doubling needs about
-#   as many visits again, so the cost grows with the logarithm of the visits.
+# * **Info** (`form="sac"`) keeps one Λ_b = Σψψᵀ per bucket of 10 timesteps and checks a bucket, once
+#   learning has started, at its last timestep and at episode ends. It flags when the bucket has no
+#   reference yet (growth ∞ in the trace) or when det(Λ_b + I) has at least doubled since the bucket's
+#   own last flag, and each flag stores that bucket's reference. log det(Λ_b + I) grows from the first
+#   visit, each by less as the bucket fills, so a bucket's doublings come further and further apart and
+#   the cost grows with the logarithm of its visits. (The paper's text form instead waits for
+#   λ_min(Λ_h) to double from λ = 1, which cannot happen before the ψ's seen at one timestep h span all
+#   k + d_a = 35 directions on Hopper; lesson 03, section 3.5, shows that on Pong.)
 #
 # ### 3.4 The policy criterion's KL, against its threshold
 #
@@ -814,15 +826,17 @@ if LSRL_SMOKE:
 #
 # ```bash
 # lsrl-lab run --env mujoco:Hopper --criterion feature --preset paper --seed 1 --out runs/lessons-mujoco-paper
-# lsrl-lab run --env mujoco:Hopper --criterion info --preset paper --set statistic=det --out runs/mujoco-info-det
+# lsrl-lab run --env mujoco:Hopper --criterion info --preset paper --set form=text --out runs/mujoco-info-text
 # ```
 #
-# The second line is the authors' final MuJoCo variant of Info (log det(Λ_h + I) doubling, [protocol §2](../docs/protocol.md)).
+# The second line runs the paper's text form of Info (λ_min(Λ_h) doubling, λ = 1, one Λ per timestep)
+# instead of the default, the authors' SAC form (det(Λ_b + I) doubling per bucket of 10 timesteps,
+# [protocol §2](../docs/protocol.md)).
 # A run folder is named by env, criterion, preset and seed (`runs.run_name`); a config that
 # differs from its preset, like this variant, gets a short digest of its settings appended, so a
 # variant never replaces the default run even in the same `--out`.
 # `lsrl-lab compare` and `lsrl-lab run` both accept `--set name=value` for any config field
-# (`sigma_p=1.0`, `sigma_f=0.8`, `bucket=10`, ...); `lsrl-lab run --help` lists the options.
+# (`sigma_p=1.0`, `sigma_f=0.8`, `form=text`, ...); `lsrl-lab run --help` lists the options.
 #
 # **The mujoco version.** MuJoCo's physics changes between major versions, and the HalfCheetah, Ant
 # and Humanoid trajectories drift with it: the same seed and the same actions need not give the same
@@ -865,9 +879,10 @@ print("example run folder name:", lsrl_lab.runs.run_name(results[0].config))
 # 5. **Visitation's hash.** Rerun visitation on Hopper with `hash_dim=8` (and then 4). How many distinct
 #    hashed [x; a] pairs remain, and how far below None does its cost fall? What does a hash coarse
 #    enough to repeat throw away?
-# 6. **Info's statistic.** Rerun info with `statistic="det"` and with `bucket=10` (the authors' code,
-#    [protocol §2](../docs/protocol.md)). Which switches earlier, and why does log det(Λ_h + I) grow from the very first visit
-#    while λ_min(Λ_h) cannot grow before the ψ's span all 35 directions?
+# 6. **Info's statistic.** Rerun info with `statistic="min_eig"` (on the default `form="sac"`) and with
+#    `form="text"` (the paper's text, [protocol §2](../docs/protocol.md)). Which switches earlier, and
+#    why does log det(Λ_b + I) grow from the very first visit while λ_min cannot grow before the ψ's
+#    span all their directions (32 for the sac form, 35 for the text form on Hopper)?
 # 7. **Cost on your machine.** Use section 3.1's numbers to decide how many seeds and tasks of the full
 #    benchmark you can afford in a week on your hardware, then launch that subset with section 5's
 #    command line into `runs/lessons-mujoco-paper/` and rerun this notebook to draw Fig. 5 from it.
