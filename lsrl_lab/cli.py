@@ -4,7 +4,7 @@ your own criterion in the shipped results.
     lsrl-lab run --env gymic --criterion feature            # the quick preset: minutes on a laptop
     lsrl-lab compare --env gymic --seeds 0 --jobs 2
     lsrl-lab compare --env atari:Pong --preset smoke
-    lsrl-lab run --env mujoco:Hopper --criterion info --preset smoke --set statistic=det
+    lsrl-lab run --env mujoco:Hopper --criterion info --preset smoke --set form=text
     lsrl-lab benchmark --domain mujoco --preset paper --seeds 0 1 2 --jobs 2
     lsrl-lab benchmark --domain atari --preset paper --seeds 0 1 2 --shard 0/8   # machine 1 of 8
     lsrl-lab lab examples/my_criterion.py --domain gymic --dry-run
@@ -127,7 +127,7 @@ def _parser() -> argparse.ArgumentParser:
     r = command("run", "train one env x criterion x seed", [
         "lsrl-lab run --env gymic --criterion feature                   # quick preset: minutes",
         "lsrl-lab run --env atari:Pong --criterion feature --preset smoke",
-        "lsrl-lab run --env mujoco:Hopper --criterion info --set statistic=det total_steps=50000",
+        "lsrl-lab run --env mujoco:Hopper --criterion info --set form=text total_steps=50000",
         "lsrl-lab run --env gymic --criterion fix --preset paper        # prints its time on this machine first"],
         with_set=True, parents=[common, device])
     r.add_argument("--criterion", required=True, help=f"one of {', '.join(CRITERIA)}")
