@@ -423,6 +423,25 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
+# **The text-form ablation.** Each domain also ships an `info-text` row: Info in the paper text's
+# form (λ = 1, one Λ_h per timestep, the reference at the last switch; `form="text"`), the runs made
+# before the authors' form became the default. It is nearly inert wherever a timestep sees fewer than
+# k + 1 = 33 independent ψ: then λ_min(I + Σψψᵀ) = λ exactly, the doubling never comes, nothing is
+# deployed, the deployed policy never changes, and so no new ψ direction ever arrives (lesson 03 §3.5
+# measures the rank on Pong). On Atari it deployed 0 times, and an RSI that floors the cost at one
+# switch then ranks it first although it never learned anything: read that row as "never switched",
+# not as "best". On GYMIC's short episodes the same few timesteps are visited thousands of times and
+# both forms deploy.
+
+# %%
+for domain, (runs, d) in shipped.items():
+    ablations = [r for r in d.rows if "-" in r["criterion"]]
+    for r in ablations:
+        print(f"{domain}: {r['criterion']:<10} RSI {r[PAPER_KEY[domain]]:.2f}, cost {r['cost_vs_reference']:.3g} of None's"
+              + ("" if any(x["criterion"] == r["criterion"].partition("-")[0] for x in d.rows)
+                 else "  (the authors'-form rerun of this domain is not shipped yet)"))
+
+# %% [markdown]
 # Three of the paper's claims can be checked mechanically on any set of runs: which criterion has the
 # best RSI (the paper: Feature, in every domain), which has the lowest switching cost (the paper, of
 # MuJoCo: Feature), and which pairs of criteria the Welch t-test cannot separate (the paper: only
@@ -430,7 +449,7 @@ plt.show()
 
 # %%
 for domain, (runs, d) in shipped.items():
-    adaptive = [r for r in d.rows if r["criterion"] != "none"]   # Table 1 ranks these five
+    adaptive = [r for r in d.rows if r["criterion"] != "none" and "-" not in r["criterion"]]  # Table 1's five
     if not adaptive:
         print(f"== {domain}: no criterion but None on a complete task yet")
         continue
@@ -464,8 +483,9 @@ atari_runs = shipped["atari"][0] if "atari" in shipped else []
 print(f"shipped Atari runs: {lsrl_lab.reporting.coverage(atari_runs) if atari_runs else 'none yet'}")
 for game, runs in (lsrl_lab.results.group_by_env(atari_runs) if atari_runs else {}).items():
     name = game.partition(":")[2]
-    raw = {c: float(np.mean([r.final_reward for r in runs if r.config.criterion == c]))
-           for c in CRITERIA if any(r.config.criterion == c for r in runs)}
+    row = lsrl_lab.results.row_of   # "info" is the authors' form; the text-form ablation is its own row
+    raw = {c: float(np.mean([r.final_reward for r in runs if row(r) == c]))
+           for c in CRITERIA if any(row(r) == c for r in runs)}
     if "none" not in raw or len(raw) < 2:
         print(f"{name}: only {', '.join(raw)} shipped so far; the comparison needs None and another criterion")
         continue
