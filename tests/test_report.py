@@ -231,7 +231,8 @@ def test_table1_averages_over_the_tasks_that_hold_every_criterion():
     from lsrl_lab.reporting import _table1_runs
 
     def runs(spec):
-        return [SimpleNamespace(config=SimpleNamespace(env=env, criterion=c)) for env, cs in spec.items() for c in cs]
+        return [SimpleNamespace(config=SimpleNamespace(env=env, criterion=c, criterion_params={}))
+                for env, cs in spec.items() for c in cs]
     hop, cheetah = "mujoco:Hopper", "mujoco:HalfCheetah"
     kept, left_out = _table1_runs(runs({hop: ["none", "fix", "policy"], cheetah: ["none"]}))
     assert {r.config.env for r in kept} == {hop} and len(kept) == 3
