@@ -15,6 +15,7 @@ runs; `describe()` says in words what was measured. The pinned-run tests key the
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import platform
 from importlib import metadata
@@ -130,6 +131,7 @@ def _mujoco_outputs(digest) -> None:
     digest(data.qpos.copy()), digest(data.qvel.copy())
 
 
+@functools.lru_cache(maxsize=None)
 def _measure() -> tuple[str, dict]:
     import torch
 
@@ -141,7 +143,7 @@ def _measure() -> tuple[str, dict]:
         h.update(np.ascontiguousarray(array).tobytes())
 
     info = {"cpu": cpu_name(), "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(), **_versions()}
-    h.update(repr(sorted(info.items() - {("cpu", info["cpu"])})).encode())
+    h.update(repr(sorted((k, v) for k, v in info.items() if k != "cpu")).encode())  # the CPU's name is not behaviour
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the runs' default; a reduction's order can depend on the thread count
     try:
@@ -152,20 +154,15 @@ def _measure() -> tuple[str, dict]:
     return h.hexdigest()[:16], info
 
 
-_CACHE: dict = {}
-
-
 def kernel_key() -> str:
     """A 16-hex-digit name of this machine's floating-point behaviour (versions + kernels' outputs)."""
-    if "key" not in _CACHE:
-        _CACHE["key"], _CACHE["info"] = _measure()
-    return _CACHE["key"]
+    return _measure()[0]
 
 
 def describe() -> dict:
     """The key and what it was measured on: CPU model, torch's CPU capability, the package versions."""
-    key = kernel_key()
-    return {"key": key, **_CACHE["info"]}
+    key, info = _measure()
+    return {"key": key, **info}
 
 
 if __name__ == "__main__":
