@@ -27,7 +27,7 @@ from . import __version__
 DESCRIPTION = ("Train, compare and benchmark the switching criteria of 'A Benchmark for Low-Switching-Cost "
                "Reinforcement Learning', and place a criterion of your own among the shipped results.")
 DOMAINS = ("gymic", "atari", "mujoco")
-PRESETS = ("paper", "quick", "smoke")
+PRESETS = ("paper", "learn", "quick", "smoke")
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 """criteria.available(), in the paper's order."""
 SET_NAMES = {
@@ -39,13 +39,14 @@ SET_NAMES = {
     "agent, mujoco (SAC)": "lr alpha gamma tau minibatch_size replay_capacity learning_starts update_starts "
                            "update_every gradient_steps hidden layers log_std_min log_std_max stack fused_adam init "
                            "log_prob",
+    "criterion none": "probe_every probe_batch probe_recent",
     "criterion fix": "n",
     "criterion policy": "batch_size recent check check_every force_interval draw sigma_p",
     "criterion feature": "batch_size recent check check_every force_interval draw sigma_f layer min_checks",
     "criterion visitation": "hash_dim eta warmup_counts hold pause_pending",
     "criterion info": "form lam bucket statistic hash_dim signed new_bucket_switch joint",
 }
-"""The names `--set` accepts, by layer (make_config's valid fields; criterion none has none). A field added to
+"""The names `--set` accepts, by layer (make_config's valid fields). A field added to
 RunSettings, an agent config or a criterion goes here too: tests/test_cli.py fails until it does."""
 
 
@@ -122,7 +123,8 @@ def _parser() -> argparse.ArgumentParser:
                        "are the same at 1 and 2 (default: 1; keep jobs x threads <= cores)")
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
-    presets = "quick: minutes to an hour on a laptop; smoke: seconds; paper: the paper's budget, hours to days"
+    presets = ("quick: minutes to an hour on a laptop; smoke: seconds; learn (atari): a Pong run that learns, "
+               "about 3 core-hours; paper: the paper's budget, hours to days")
 
     r = command("run", "train one env x criterion x seed", [
         "lsrl-lab run --env gymic --criterion feature                   # quick preset: minutes",

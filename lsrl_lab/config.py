@@ -109,6 +109,15 @@ PRESETS: dict[str, dict[str, Preset]] = {
         "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3, checkpoint_every=25_000),
                         RainbowConfig(learning_starts=10_000, target_update=2_000, replay_capacity=100_000,
                                       encoder="nature_cnn", stream_hidden=512)),
+        # A run that learns Pong: the paper's Rainbow settings (20K warm-up, target copy every 8K agent
+        # steps, 1M replay) over 500K agent steps (2M frames), the deployed policy playing 5 full games
+        # every 10K steps, so the last 10% (the R of RSI) holds 5 evaluations, 25 games. None keeps the
+        # Fig. 2 record (criteria/none.py), one measurement every 100 updates.
+        "learn": Preset(RunSettings(total_steps=500_000, eval_every=10_000, eval_episodes=5,
+                                    checkpoint_every=25_000),
+                        RainbowConfig(learning_starts=20_000, target_update=8_000, encoder="nature_cnn",
+                                      stream_hidden=512),
+                        {"none": {"probe_every": 100}}),
         # Seconds per run (CI, the lesson): about 150 updates, one full game at the start and the end.
         "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1),
                         RainbowConfig(learning_starts=200, target_update=200, replay_capacity=2_000,
@@ -120,7 +129,10 @@ PRESETS: dict[str, dict[str, Preset]] = {
         # env steps over 10 episodes; SACConfig's defaults are the table's values.
         "paper": Preset(RunSettings(total_steps=1_500_000, eval_every=10_000, eval_episodes=10,
                                     checkpoint_every=50_000), SACConfig()),
-        "quick": Preset(RunSettings(total_steps=100_000, eval_every=10_000, eval_episodes=5, checkpoint_every=25_000),
+        # A laptop's look at the paper's curves: 100K env steps, the deployed policy evaluated every 2K
+        # (5 episodes), so the last 10% (the R of RSI) holds 5 evaluations, 25 episodes. Evaluation runs
+        # on its own env and seeds and never touches training (tests/test_domains.py checks it).
+        "quick": Preset(RunSettings(total_steps=100_000, eval_every=2_000, eval_episodes=5, checkpoint_every=25_000),
                         SACConfig(learning_starts=5_000, replay_capacity=100_000)),
         # Seconds per run: a 500-step warm-up, then 30 rounds of 50 updates.
         "smoke": Preset(RunSettings(total_steps=2_000, eval_every=1_000, eval_episodes=2),

@@ -1,8 +1,8 @@
 """One run: `train(config)`, its run folder written atomically, and loading run folders back (protocol §5).
 
 A run folder holds config.json (the config plus library versions and git commit), eval_curve.csv,
-episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check) and
-summary.json. It is built in a temporary sibling folder and renamed into place only when complete,
+episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check),
+records.npz where the criterion kept named tables (None's Fig. 2 probe) and summary.json. It is built in a temporary sibling folder and renamed into place only when complete,
 so a crash or Ctrl-C never leaves a half-written run. Tables over many runs are in `results`, batches of
 runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
 """
@@ -60,6 +60,8 @@ class RunResult:
     """Seconds spent in the training loop."""
     versions: dict = field(default_factory=dict)
     """lsrl_lab, torch, gymnasium, numpy (and ale-py, mujoco where installed) versions, python, git commit."""
+    records: dict = field(default_factory=dict)
+    """Named tables the criterion kept (`Criterion.records`; None's Fig. 2 probe), saved in records.npz."""
 
     @property
     def switching_cost(self) -> int:
@@ -185,7 +187,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         # run under Visitation ran at 12 agent steps/s, a third of its CPU time in the kernel) or of a
         # parallel run
         with threadpool_limits(limits=1, user_api="blas"):
-            out = run_loop(agent, criterion or config.make_criterion(), env, eval_env,
+            criterion = criterion or config.make_criterion()
+            out = run_loop(agent, criterion, env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
                            eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
                            checkpoints=checkpoints)
@@ -200,7 +203,7 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         eval_curve=out.eval_curve, episode_returns=out.episode_returns,
         trace=np.column_stack([np.asarray(log.trace_steps, dtype=np.float64),
                                np.asarray(log.trace_values, dtype=np.float64)]).reshape(-1, 2),
-        updates=out.updates, wall_time=out.wall_time, versions=versions(device))
+        updates=out.updates, wall_time=out.wall_time, versions=versions(device), records=criterion.records())
     if run_dir is not None:
         save_run(result, run_dir)
     if checkpoints is not None:
@@ -293,6 +296,8 @@ def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
             (tmp / name).write_text(text)
         np.savez_compressed(tmp / "trace.npz", step=result.trace[:, 0].astype(np.int64),
                             statistic=result.trace[:, 1])
+        if result.records:
+            np.savez_compressed(tmp / "records.npz", **result.records)
         tmp.chmod(0o755)  # mkdtemp makes it owner-only
         old = None
         if final.exists():  # keep the old run until the new one is in place
@@ -325,13 +330,17 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
         with np.load(d / "trace.npz") as z:
             trace = np.column_stack([z["step"].astype(np.float64), z["statistic"]]).reshape(-1, 2)
         summary = json.loads((d / "summary.json").read_text())
+        records = {}
+        if (d / "records.npz").exists():
+            with np.load(d / "records.npz", allow_pickle=False) as z:
+                records = {name: z[name] for name in z.files}
         result = RunResult(
             config=config, switch_steps=switches[:, 0].astype(np.int64),
             switch_forced=switches[:, 1].astype(bool), switch_statistic=switches[:, 2],
             eval_curve=_read_csv(d / "eval_curve.csv", 2),
             episode_returns=_read_csv(d / "episode_returns.csv", 2), trace=trace,
             updates=int(summary["updates"]), wall_time=float(summary["wall_time_s"]),
-            versions=meta.get("versions", {}))
+            versions=meta.get("versions", {}), records=records)
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as e:
         raise LsrlError(f"run folder {d} is incomplete or corrupt ({type(e).__name__}: {e}); "
                         f"delete it and rerun that run") from None

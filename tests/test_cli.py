@@ -91,7 +91,7 @@ def test_the_clis_static_tables_are_the_registrys_and_make_configs_names():
     from lsrl_lab.errors import LsrlError
 
     assert list(cli.CRITERIA) == criteria.available()
-    assert set(cli.PRESETS) == set(lsrl_lab.config.PRESETS["gymic"]) == set(lsrl_lab.config.PRESETS["mujoco"])
+    assert set(cli.PRESETS) == set().union(*lsrl_lab.config.PRESETS.values())
     agents = {"gymic": "agent, gymic and atari (Rainbow)", "atari": "agent, gymic and atari (Rainbow)",
               "mujoco": "agent, mujoco (SAC)"}
     for env, domain in (("gymic", "gymic"), ("atari:Pong", "atari"), ("mujoco:Hopper", "mujoco")):

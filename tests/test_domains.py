@@ -105,8 +105,54 @@ def test_fig2_probe_measures_every_update_under_none():
     # a single update moves the features far less than it can move the greedy actions
     assert rec.feature_similarity.min() > 0.9
     np.testing.assert_array_equal(rec.run.switch_steps, learn[learn <= 400])  # it is the None run
+    # the probe only reads the networks and draws from its own generator: training is untouched
+    assert_same_run(rec.run, lsrl_lab.train(_config("atari", "none", total_steps=400), progress=False))
     with pytest.raises(LsrlError, match="criterion 'none'"):
         update_differences(_config("atari", "fix"))
+
+
+def test_a_probed_run_keeps_its_fig2_record_in_the_run_folder(tmp_path):
+    from lsrl_lab import diagnostics
+    from lsrl_lab.runs import load_run, train
+    cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", probe_every=7, probe_batch=16)
+    folder = tmp_path / "run"
+    made = diagnostics.from_run(train(cfg, folder, progress=False))
+    back = diagnostics.from_run(load_run(folder))
+    assert len(made.steps) == made.run.updates // 7 > 10  # every 7th update
+    np.testing.assert_array_equal(made.steps, back.steps)
+    np.testing.assert_array_equal(made.action_difference, back.action_difference)
+    np.testing.assert_array_equal(made.feature_similarity, back.feature_similarity)
+    with pytest.raises(LsrlError, match="probe_every"):
+        diagnostics.from_run(train(lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=600),
+                                   progress=False))
+
+
+def test_evaluation_never_changes_training():
+    """The deployed policy is evaluated on its own env with its own seeds: evaluating five times as often
+    (MuJoCo's quick preset evaluates every 2K env steps) trains the very same run."""
+    sparse = lsrl_lab.train(_config("mujoco", "feature", eval_every=1_000), progress=False)
+    dense = lsrl_lab.train(_config("mujoco", "feature", eval_every=200), progress=False)
+    np.testing.assert_array_equal(sparse.switch_steps, dense.switch_steps)
+    np.testing.assert_array_equal(sparse.trace, dense.trace)
+    np.testing.assert_array_equal(sparse.episode_returns, dense.episode_returns)
+    assert sparse.updates == dense.updates
+    common = np.isin(dense.eval_curve[:, 0], sparse.eval_curve[:, 0])
+    np.testing.assert_array_equal(dense.eval_curve[common], sparse.eval_curve)  # same step, same episodes
+    assert len(dense.eval_curve) - 1 == 5 * (len(sparse.eval_curve) - 1)  # both evaluate at step 0 too
+
+
+def test_every_reduced_preset_holds_five_evaluations_in_its_last_tenth():
+    """R (the last 10%) rests on at least 5 evaluations in the presets that ship results (Atari learn,
+    MuJoCo quick, every GYMIC preset but smoke)."""
+    for env, preset in (("atari:Pong", "learn"), ("mujoco:Hopper", "quick"), ("mujoco:HalfCheetah", "quick"),
+                        ("gymic", "quick"), ("gymic", "paper")):
+        cfg = lsrl_lab.make_config(env, "none", preset=preset)
+        evals = np.arange(cfg.eval_every, cfg.total_steps + 1, cfg.eval_every)
+        assert np.sum(evals > 0.9 * cfg.total_steps) >= 5, (env, preset)
+    learn = lsrl_lab.make_config("atari:Pong", "none", preset="learn")
+    assert (learn.agent.target_update, learn.agent.learning_starts, learn.agent.replay_capacity) == (
+        8_000, 20_000, 1_000_000)  # the paper's Rainbow settings
+    assert learn.criterion_params == {"probe_every": 100}  # None keeps the Fig. 2 record
 
 
 # ======================================================================== presets, names, records

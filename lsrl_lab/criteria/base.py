@@ -114,6 +114,11 @@ class Criterion(abc.ABC):
     def on_switch(self, step: int) -> None:
         """Told after each real switch (a deployment that changed the deployed parameters)."""
 
+    def records(self) -> dict[str, np.ndarray]:
+        """Named tables the criterion kept during the run (e.g. None's Fig. 2 probe), saved in the run
+        folder's records.npz. Most criteria keep none."""
+        return {}
+
     def params(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
