@@ -10,6 +10,8 @@ Everything here is a small pure function on already-collected numbers (numpy/sci
 * :func:`last_fraction_mean` -- "R is the mean evaluation return over the last 10% of training"
   (protocol §5).
 * :func:`welch_pvalues` -- pairwise Welch t-tests on final switching costs (Sec. 5.2, protocol §5).
+* :func:`iqm`, :func:`stratified_bootstrap` -- the interquartile mean and stratified-bootstrap confidence
+  intervals over runs (Agarwal et al. 2021, the `rliable` library's method; beyond the paper).
 * :func:`human_normalized_score`, :func:`atari_games` -- Atari human-normalised score with the table in
   ``lsrl_lab/data/atari_human_random.csv``.
 """
@@ -22,7 +24,7 @@ import io
 import math
 import warnings
 from importlib import resources
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Hashable, Iterable, Mapping, Sequence
 
 import numpy as np
 from scipy import stats
@@ -39,6 +41,8 @@ __all__ = [
     "fluctuation",
     "atari_reference",
     "welch_pvalues",
+    "iqm",
+    "stratified_bootstrap",
     "human_normalized_score",
     "atari_games",
 ]
@@ -345,6 +349,53 @@ def welch_pvalues(costs: Mapping[str, Sequence[float]]) -> tuple[list[str], np.n
         for j in range(i + 1, n):
             p[i, j] = p[j, i] = _welch_p(samples[i], samples[j])
     return names, p
+
+
+# --------------------------------------------------------------------------------------------------
+# Uncertainty over runs: the interquartile mean and stratified-bootstrap intervals (beyond the paper)
+# --------------------------------------------------------------------------------------------------
+
+def iqm(values: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the values left after dropping the lowest and highest
+    ``floor(n / 4)`` (``scipy.stats.trim_mean(values, 0.25)``, as `rliable` computes it). Robust to one
+    outlying run; with fewer than 4 runs nothing is dropped and it is the plain mean.
+
+    >>> iqm([1.0, 2.0, 3.0, 100.0])
+    2.5
+    """
+    x = np.sort(np.asarray(values, dtype=np.float64).ravel())
+    if x.size == 0:
+        raise ValueError("iqm of no values")
+    cut = x.size // 4
+    return float(x[cut:x.size - cut].mean())
+
+
+def stratified_bootstrap(strata: Mapping[Hashable, Sequence], statistic: Callable[[dict], float],
+                         reps: int = 2_000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """Point value and percentile confidence interval of `statistic` over runs, by stratified bootstrap.
+
+    `strata` maps each stratum (a task x criterion) to its runs (any per-run records, e.g. (R, C) pairs);
+    every replicate resamples each stratum's runs with replacement, keeping its size, and evaluates
+    ``statistic({stratum: resampled runs})``. The interval holds the central `level` of the `reps`
+    replicates (the percentile method, `rliable`'s default). Deterministic for a given `seed`. With 2-3
+    runs per stratum an interval can only show the spread among those runs: read it as a range, not as
+    a calibrated 95%.
+
+    Returns:
+        (statistic on the runs themselves, lower bound, upper bound).
+    """
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    data = {k: np.asarray(v, dtype=np.float64) for k, v in strata.items()}
+    if not data or any(len(v) == 0 for v in data.values()):
+        raise ValueError("every stratum needs at least one run")
+    rng = np.random.default_rng(seed)
+    point = float(statistic(data))
+    draws = np.empty(reps)
+    for i in range(reps):
+        draws[i] = statistic({k: v[rng.integers(0, len(v), len(v))] for k, v in data.items()})
+    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
+    return point, float(lo), float(hi)
 
 
 # --------------------------------------------------------------------------------------------------

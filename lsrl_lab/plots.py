@@ -1,7 +1,7 @@
 """Figures of the benchmark from run results (paper Sec. 5.3): Fig. 1 (one env's reward and switching
 cost), Fig. 2 (action difference vs feature similarity per update on Pong), Fig. 3 (Atari mean
-human-normalised score and switching cost normalised by None), and Figs. 4 / 5 (a grid of per-game or
-per-task reward and switching-cost curves).
+human-normalised score and switching cost normalised by None), Figs. 4 / 5 (a grid of per-game or
+per-task reward and switching-cost curves), and the bootstrap intervals of R and RSI (beyond the paper).
 
 Every function takes `RunResult`s (from `train`, `compare` or `load_runs`), averages over seeds, returns
 the matplotlib figure and saves it when given a path.
@@ -247,6 +247,36 @@ def plot_atari_summary(results, path=None, title: str | None = None):
     left.legend(fontsize=8, ncol=2)
     if title:
         fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_intervals(rows, path=None, title: str | None = None):
+    """Each task's R (interquartile mean over runs) and the domain-average RSI, with stratified-bootstrap
+    intervals (`results.intervals` rows): one panel per task, then the RSI panel; a dot per criterion,
+    its bar the interval, labelled with its number of runs."""
+    plt = _pyplot(path)
+    envs = list(dict.fromkeys(r["env"] for r in rows if r["env"] != "all"))
+    if not envs:
+        raise LsrlError("no interval rows to draw (build them with results.intervals(runs))")
+    panels = [(env, [r for r in rows if r["env"] == env], "reward_iqm", "reward_ci", "R, IQM over runs")
+              for env in envs] + [("domain average", [r for r in rows if r["env"] == "all"], "rsi", "rsi_ci",
+                                   "RSI (C^ = None's cost)")]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 0.45 * len(panels[-1][1]) + 1.6),
+                             squeeze=False, sharey=True)
+    for ax, (name, panel, key, ci, xlabel) in zip(axes[0], panels):
+        for y, r in enumerate(panel):
+            color = criteria.get(r["criterion"].partition("-")[0]).color if r["criterion"].partition("-")[0] \
+                in criteria.available() else None
+            lo, hi = r[ci]
+            ax.errorbar([r[key]], [y], xerr=[[r[key] - lo], [hi - r[key]]], fmt="o", color=color, capsize=3,
+                        mfc="white" if "-" in r["criterion"] else color)
+        ax.set_yticks(range(len(panel)), [f"{r['criterion']} ({r.get('seeds', r.get('envs'))})" for r in panel])
+        ax.set_title(name.partition(":")[2] or name, fontsize=10)
+        ax.set_xlabel(xlabel, fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0][0].invert_yaxis()
+    if title:
+        fig.suptitle(title, fontsize=10)
     return _finish(fig, path)
 
 

@@ -8,6 +8,8 @@ Per domain (the runs are grouped by domain, whatever folders they came from):
 - how much each criterion's evaluation curve fluctuates (mean |change| between evaluations, vs None's);
 - the sigma sweep of App. C.2 (domain-average RSI for sigma_RSI = 0 ... 0.9);
 - the matrix of Welch t-test p-values on switching costs, pooled over tasks and seeds (Sec. 5.2);
+- stratified-bootstrap 95% intervals over runs of each task's R (interquartile mean) and of each
+  criterion's RSI, per task and domain-averaged (`results.intervals`; beyond the paper), table and figure;
 - the figures: Fig. 1 (GYMIC), Fig. 3 and the Fig. 4 grid (Atari), the Fig. 5 grid (MuJoCo).
 
 Tables are written as Markdown and CSV, figures as PNG, into `out` (default: <the one folder>/report);
@@ -29,7 +31,7 @@ import numpy as np
 from . import criteria, metrics, plots
 from .envs import domain_of
 from .errors import LsrlError
-from .results import domain_table, format_domain_table, group_by_env, row_of, summarize_domain
+from .results import domain_table, format_domain_table, group_by_env, intervals, row_of, summarize_domain
 from .runs import RunResult, load_runs
 
 __all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table", "fluctuation_table"]
@@ -200,6 +202,20 @@ def _sigma_sweep(runs: list[RunResult], score: str, sigmas: Sequence[float]) -> 
     return out
 
 
+def _intervals(rows: list[dict]) -> list[list]:
+    """The bootstrap intervals as a table: per task R's IQM and RSI, then the domain averages ("all")."""
+    table = [["task", "criterion", "runs", "R mean", "R IQM [95% CI]", "RSI (C^=None) [95% CI]"]]
+    for r in rows:
+        rsi = f"{r['rsi']:.2f} [{r['rsi_ci'][0]:.2f}, {r['rsi_ci'][1]:.2f}]"
+        if r["env"] == "all":
+            table.append(["all (average)", r["criterion"], f"{r['envs']} tasks", "", "", rsi])
+        else:
+            iq, (lo, hi) = r["reward_iqm"], r["reward_ci"]
+            table.append([r["env"].partition(":")[2] or r["env"], r["criterion"], r["seeds"], f"{r['reward_mean']:.2f}",
+                          f"{iq:.2f} [{lo:.2f}, {hi:.2f}]", rsi])
+    return table
+
+
 def _ttests(runs: list[RunResult]) -> list[list] | None:
     pooled: dict[str, list[float]] = {}
     for name in _ordered({row_of(r) for r in runs}):
@@ -210,11 +226,11 @@ def _ttests(runs: list[RunResult]) -> list[list] | None:
     return [["p-value", *names]] + [[a, *[f"{p[i, j]:.3g}" for j in range(len(names))]] for i, a in enumerate(names)]
 
 
-def _figures(domain: str, runs: list[RunResult], out: Path) -> list[Path]:
+def _figures(domain: str, runs: list[RunResult], spans: list[dict], out: Path) -> list[Path]:
     short = budget_of(runs, short=True)
     import matplotlib.pyplot as plt
 
-    files = [out / name for name in FIGURES[domain]]
+    files = [out / name for name in FIGURES[domain]] + [out / f"intervals_{domain}.png"]
     if domain == "gymic":
         drawn = [plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")]
     elif domain == "mujoco":
@@ -222,6 +238,7 @@ def _figures(domain: str, runs: list[RunResult], out: Path) -> list[Path]:
     else:
         drawn = [plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})"),
                  plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")]
+    drawn.append(plots.plot_intervals(spans, files[-1], title=f"{domain}: 95% bootstrap intervals over runs ({short})"))
     for fig in drawn:  # written to files: nothing keeps them open
         plt.close(fig)
     return files
@@ -265,15 +282,17 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         averaged, left_out = _table1_runs(rs)
         rows, table1 = _table1(averaged, score if domain == "atari" else "raw")
         d = DomainReport(domain, budget, rows, left_out=left_out)
+        spans = intervals(averaged)
         d.tables = {"table1": table1, "per_task": _per_task(rs), "fluctuation": _fluctuation(rs),
-                    "sigma_sweep": _sigma_sweep(averaged, score if domain == "atari" else "raw", sigmas)}
+                    "sigma_sweep": _sigma_sweep(averaged, score if domain == "atari" else "raw", sigmas),
+                    "intervals": _intervals(spans)}
         ttest = _ttests(rs)
         if ttest is not None:
             d.tables["ttest"] = ttest
         for name, table in d.tables.items():
             _write(out, f"{domain}_{name}", table, d.files)
         if figures:
-            d.files += _figures(domain, rs, out)
+            d.files += _figures(domain, rs, spans, out)
         domains[domain] = d
         text += [f"== {domain}: {budget}"]
         if left_out:

@@ -14,7 +14,7 @@ from .errors import LsrlError
 from .runs import RunResult
 
 __all__ = ["summarize", "format_table", "summarize_domain", "format_domain_table", "domain_table", "group_by_env",
-           "row_of"]
+           "row_of", "intervals"]
 
 
 def row_of(result: RunResult) -> str:
@@ -141,3 +141,44 @@ def format_domain_table(rows: list[dict]) -> str:
                 f"{r['rsi_env_steps']:>14.2f}")
         lines.append(line + (f" {r['hns_mean']:>9.3f} {r['hns_median']:>11.3f}" if hns else ""))
     return "\n".join(lines)
+
+
+def intervals(results: list[RunResult], reference: str = "none", sigma: float = 0.2, reps: int = 2_000,
+              level: float = 0.95, seed: int = 0) -> list[dict]:
+    """Stratified-bootstrap intervals over runs (`metrics.stratified_bootstrap`; beyond the paper's t-tests).
+
+    One row per task and criterion: the runs, R's seed mean, R's interquartile mean with its interval,
+    and RSI (C-hat = the reference runs' measured cost) with its interval, the criterion's runs and the
+    reference's resampled together (each stratum a task x criterion). Then one row per criterion with
+    task "all": the domain-average RSI over the tasks holding both, the strata of every task resampled.
+    """
+    by_env = {env: {} for env in group_by_env(results)}
+    for r in results:
+        by_env[r.config.env].setdefault(row_of(r), []).append((r.final_reward, float(r.switching_cost)))
+    for env, rows in by_env.items():
+        if reference not in rows:
+            raise LsrlError(f"{env}: RSI needs the {reference!r} runs as its reference")
+
+    def env_rsi(data, env, crit):
+        c, ref = data[(env, crit)], data[(env, reference)]
+        return metrics.rsi(c[:, 0].mean(), c[:, 1].mean(), ref[:, 0].mean(), ref[:, 1].mean(), sigma=sigma)
+
+    strata = {(env, crit): runs for env, rows in by_env.items() for crit, runs in rows.items()}
+    out = []
+    names = sorted({c for rows in by_env.values() for c in rows}, key=criteria.row_order)
+    for env, rows in by_env.items():
+        for crit in [n for n in names if n in rows]:
+            key = (env, crit)
+            iq = metrics.stratified_bootstrap({key: strata[key]}, lambda d: metrics.iqm(d[key][:, 0]), reps, level, seed)
+            rs = metrics.stratified_bootstrap({key: strata[key], (env, reference): strata[(env, reference)]},
+                                              lambda d: env_rsi(d, env, crit), reps, level, seed)
+            out.append({"env": env, "criterion": crit, "seeds": len(strata[key]),
+                        "reward_mean": float(np.mean([x[0] for x in strata[key]])), "reward_iqm": iq[0],
+                        "reward_ci": iq[1:], "rsi": rs[0], "rsi_ci": rs[1:]})
+    for crit in names:
+        envs = [e for e, rows in by_env.items() if crit in rows]
+        keys = {k: strata[k] for e in envs for k in ((e, crit), (e, reference))}
+        avg = metrics.stratified_bootstrap(keys, lambda d: np.mean([env_rsi(d, e, crit) for e in envs]),
+                                           reps, level, seed)
+        out.append({"env": "all", "criterion": crit, "envs": len(envs), "rsi": avg[0], "rsi_ci": avg[1:]})
+    return out

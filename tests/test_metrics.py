@@ -340,3 +340,32 @@ def test_fluctuation_is_the_mean_absolute_change_between_evaluations():
     for bad in ([1.0], [[1.0, 2.0]], [1.0, np.nan]):
         with pytest.raises(ValueError):
             fluctuation(bad)
+
+
+# --- uncertainty over runs: IQM and stratified bootstrap (beyond the paper) -------------------------
+
+def test_iqm_is_scipys_quarter_trimmed_mean_and_drops_an_outlier():
+    from scipy import stats
+    for n in range(1, 12):
+        x = np.random.default_rng(n).normal(size=n)
+        assert metrics.iqm(x) == pytest.approx(stats.trim_mean(x, 0.25), abs=1e-12)
+    assert metrics.iqm([1, 2, 3, 4, 5, 6, 7, 1000]) == pytest.approx(4.5)  # (3+4+5+6)/4
+    with pytest.raises(ValueError):
+        metrics.iqm([])
+
+
+def test_bootstrap_by_hand():
+    """One stratum [0, 10]: a resample's mean is 0, 5 or 10 with chances 1/4, 1/2, 1/4, so the central 95%
+    spans [0, 10] and the central 40% is the single value 5; a constant stratum has no spread at all."""
+    mean = lambda d: d["a"].mean()  # noqa: E731
+    assert metrics.stratified_bootstrap({"a": [0.0, 10.0]}, mean, reps=4_000) == (5.0, 0.0, 10.0)
+    assert metrics.stratified_bootstrap({"a": [0.0, 10.0]}, mean, reps=4_000, level=0.4) == (5.0, 5.0, 5.0)
+    assert metrics.stratified_bootstrap({"a": [3.0, 3.0, 3.0]}, mean) == (3.0, 3.0, 3.0)
+    # strata are resampled separately, each keeping its size: a difference of two constant strata is exact
+    diff = lambda d: d["a"].mean() - d["b"].mean()  # noqa: E731
+    assert metrics.stratified_bootstrap({"a": [5.0] * 3, "b": [2.0]}, diff) == (3.0, 3.0, 3.0)
+    one = metrics.stratified_bootstrap({"a": [1.0, 2.0, 4.0]}, mean, seed=7)
+    assert one == metrics.stratified_bootstrap({"a": [1.0, 2.0, 4.0]}, mean, seed=7)  # deterministic
+    assert 1.0 <= one[1] < one[0] < one[2] <= 4.0
+    with pytest.raises(ValueError, match="at least one run"):
+        metrics.stratified_bootstrap({"a": []}, mean)

@@ -3,6 +3,7 @@ exactly the numbers `results` and `metrics` compute, every file is written, bad 
 anything is written, and a user's criterion file is trained at the shipped settings and placed in the row
 without rerunning the shipped runs, or refused when the comparison would not be fair."""
 
+import csv
 import json
 import re
 import textwrap
@@ -79,9 +80,18 @@ def test_report_tables_carry_the_library_numbers_and_every_file_is_written(shipp
     for row in flu[1:]:
         assert float(row[4].split(" ± ")[0]) == pytest.approx(by_hand[row[1]], abs=0.005)
         assert row[5] == ("-" if by_hand["none"] == 0 else f"{by_hand[row[1]] / by_hand['none']:.2f}")
-    for stem in ("table1", "per_task", "fluctuation", "sigma_sweep", "ttest"):
+    for stem in ("table1", "per_task", "fluctuation", "sigma_sweep", "ttest", "intervals"):
         assert {f"gymic_{stem}.md", f"gymic_{stem}.csv"} <= names
-    assert "fig1_gymic.png" in names
+    assert {"fig1_gymic.png", "intervals_gymic.png"} <= names
+    spans = list(csv.reader((tmp_path / "rep" / "gymic_intervals.csv").read_text().splitlines()))
+    for task, name, n, mean, iqm, rsi in spans[1:]:  # each row's point value is the table's own number
+        if task == "all (average)":
+            assert float(rsi.split(" [")[0]) == pytest.approx(rows[name]["rsi"], abs=0.005)
+            continue
+        rewards = [r.final_reward for r in runs if r.config.criterion == name]
+        assert int(n) == len(rewards) and float(mean) == pytest.approx(np.mean(rewards), abs=0.005)
+        lo, hi = map(float, iqm.split(" [")[1].rstrip("]").split(", "))
+        assert min(rewards) - 0.005 <= lo <= float(iqm.split(" [")[0]) <= hi <= max(rewards) + 0.005
     sweep = (tmp_path / "rep" / "gymic_sigma_sweep.csv").read_text().splitlines()
     assert sweep[0].split(",")[1:] == [f"sigma={s:g}" for s in metrics.DEFAULT_SIGMAS]
     assert "preset smoke: 2,000 env steps per run" in printed and "seeds 0, 1" in printed
