@@ -1,6 +1,9 @@
-"""Before anything is collected: the suite needs the dev extra; without it, one line says how to get it."""
+"""Before anything is collected: the suite needs the dev extra; without it, one line says how to get it.
+Under CI (CI set in the environment, as .ci/run runs) the 30 slowest tests are listed at the end, so that
+a suite growing past its time budget shows where."""
 
 import importlib.util
+import os
 
 import pytest
 
@@ -13,3 +16,5 @@ def pytest_configure(config):
     if missing:
         pytest.exit(f"the tests need the dev extra, and {', '.join(missing)} is missing: "
                     f'pip install -e ".[dev]", then rerun', returncode=4)
+    if os.environ.get("CI") and not config.option.durations:
+        config.option.durations = 30
