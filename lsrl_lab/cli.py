@@ -142,6 +142,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="train again, replacing the run folder and its checkpoints")
     r.add_argument("--keep-checkpoint", action="store_true", help="keep the final checkpoint (weights, replay, "
                    "optimizer) after the run folder is written")
+    r.add_argument("--tensorboard", action="store_true", help="also write TensorBoard event files (CleanRL's "
+                   "scalar names; needs the tensorboard extra); every run writes metrics.csv anyway")
 
     c = command("compare", "several criteria x seeds on one env, then Fig. 1 and the RSI table", [
         "lsrl-lab compare --env gymic --seeds 0 1 --jobs 2",
@@ -202,6 +204,11 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", default=None, help="where your runs go (default: runs/lab-<name>-<domain>)")
     lb.add_argument("--dry-run", action="store_true", help="check the comparison is fair, list the runs, stop")
 
+    pg = command("progress", "how far the runs in a folder are: running ones from the metrics they stream, "
+                 "finished ones from their summary", ["lsrl-lab progress results/atari",
+                                                      "lsrl-lab progress runs/gymic-feature-quick-seed0"])
+    pg.add_argument("folder", help="a run folder, or the --out folder of run, compare or benchmark")
+
     e = command("exercises", "instructors: new (scaffold an exercise), sync (the .ipynb twins), build (exercises/ "
                 "from solutions/), check (everything up to date, no marker slips)",
                 ["lsrl-lab exercises new ex06_c51_projection", "lsrl-lab exercises sync",
@@ -248,7 +255,7 @@ def cmd_run(args) -> int:
               f"(evaluations add to it); Ctrl-C stops it and --resume continues it; --preset quick is the short "
               f"budget", flush=True)
     result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint,
-                   device=args.device)
+                   device=args.device, tensorboard=args.tensorboard)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
           f"final reward {s['final_reward']:.2f}, {s['sps']} env steps/s")
@@ -367,6 +374,12 @@ def cmd_lab(args) -> int:
     return 0
 
 
+def cmd_progress(args) -> int:
+    from .live import progress_lines
+    print("\n".join(progress_lines(args.folder)))
+    return 0
+
+
 def cmd_exercises(args) -> int:
     from . import course
     from .errors import LsrlError
@@ -404,7 +417,7 @@ def main(argv=None) -> int:
     from .errors import LsrlError
     try:
         commands = {"run": cmd_run, "compare": cmd_compare, "benchmark": cmd_benchmark, "exercises": cmd_exercises,
-                    "report": cmd_report, "lab": cmd_lab}
+                    "report": cmd_report, "lab": cmd_lab, "progress": cmd_progress}
         return commands[args.command](args)
     except LsrlError as e:
         print(f"lsrl-lab: error: {e}", file=sys.stderr)

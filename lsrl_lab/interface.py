@@ -73,3 +73,13 @@ class Agent(CriterionView, Protocol):
 
     def deploy(self) -> None:
         """theta_dep <- theta_onl, in place."""
+
+    # Optional, read with `agent_losses`: losses() -> dict[str, float], the latest update's losses by name,
+    # the same names from the start (nan before the first update), under CleanRL's scalar names where they
+    # exist. The run's metrics file (live.py) records them; an agent without it records none.
+
+
+def agent_losses(agent) -> dict[str, float]:
+    """The agent's latest losses if it reports any (the optional `losses()` of an Agent), else {}."""
+    losses = getattr(agent, "losses", None)
+    return losses() if callable(losses) else {}

@@ -17,7 +17,7 @@ import torch
 
 from .criteria.base import NO_SWITCH, Criterion, StepInfo
 from .devices import keep_host_memory
-from .interface import Agent
+from .interface import Agent, agent_losses
 from .replay import FrameStack
 
 
@@ -124,15 +124,24 @@ def restore(saved: dict, agent, criterion: Criterion, env, rng: np.random.Genera
                         "returns": [tuple(p) for p in loop["returns"]]}, log=SwitchLog(**saved["log"]))
 
 
+def _metrics_row(metrics, s: LoopState, agent: Agent, wall: float, evaluated: bool) -> None:
+    """One row of the run's live metrics (live.MetricsLog) after env step s.k."""
+    metrics.row(s.k, {"wall_s": wall, "sps": s.k / wall if wall > 0 else 0.0, "switches": s.log.cost,
+                      "updates": agent.updates, "charts/episodic_return": s.returns[-1][1] if s.returns else None,
+                      "eval/episodic_return": s.curve[-1][1] if evaluated else None, **agent_losses(agent)})
+
+
 def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
-        eval_episodes: int, seed: int = 0, progress=None, checkpoints=None) -> LoopResult:
+        eval_episodes: int, seed: int = 0, progress=None, checkpoints=None, metrics=None,
+        metrics_every: int = 1_000) -> LoopResult:
     """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None.
 
     The agent acts with `act(obs)` (SAC samples from the deployed actor; Rainbow is greedy) and is
     evaluated with `act(obs, deterministic=True)`. Training-episode returns are logged per game: an env
     that ends an agent episode without ending the game (Atari's life loss) says so with
     info["game_over"] = False. `checkpoints` (a `checkpoint.Checkpoints`) saves the run state on its
-    schedule and, when it holds one, the run continues from its newest checkpoint.
+    schedule and, when it holds one, the run continues from its newest checkpoint. `metrics` (a
+    `live.MetricsLog`) gets a row every `metrics_every` env steps and at every evaluation.
     """
     keep_host_memory()  # every step's tensors reuse heap pages instead of page-faulting (devices.py)
     rng = np.random.default_rng([seed, 1])
@@ -147,6 +156,10 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
         s = restore(resumed[1], agent, criterion, env, rng)
         stacker.obs[:] = s.obs
     start = time.perf_counter() - s.wall_time
+    if metrics is not None:
+        metrics.start(s.k)
+        if s.k == 0:
+            _metrics_row(metrics, s, agent, 0.0, evaluated=True)
     deploy_after = getattr(agent, "deploy_after", 0)  # SAC's update_starts option; 0 for every default
     for k in range(s.k + 1, total_steps + 1):
         action = agent.act(s.obs)                                      # a_k ~ pi_dep(x_k)
@@ -176,9 +189,12 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
             s.obs, s.h = stacker.reset(frame), 0
         else:
             s.obs, s.h = stacker.push(frame), s.h + 1
-        if k % eval_every == 0 or k == total_steps:
+        evaluated = k % eval_every == 0 or k == total_steps
+        if evaluated:
             s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, k, 0))))
         s.k = k
+        if metrics is not None and (evaluated or k % metrics_every == 0):
+            _metrics_row(metrics, s, agent, time.perf_counter() - start, evaluated)
         if checkpoints is not None and checkpoints.due(k, total_steps):
             s.wall_time = time.perf_counter() - start
             checkpoints.save(k, snapshot(s, agent, criterion, env, rng))

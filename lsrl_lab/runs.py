@@ -2,7 +2,8 @@
 
 A run folder holds config.json (the config plus library versions and git commit), eval_curve.csv,
 episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check),
-records.npz where the criterion kept named tables (None's Fig. 2 probe) and summary.json. It is built in a temporary sibling folder and renamed into place only when complete,
+records.npz where the criterion kept named tables (None's Fig. 2 probe), summary.json and metrics.csv
+(the metrics the run streamed while it trained, `live`). It is built in a temporary sibling folder and renamed into place only when complete,
 so a crash or Ctrl-C never leaves a half-written run. Tables over many runs are in `results`, batches of
 runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
 """
@@ -31,7 +32,9 @@ from . import devices, metrics
 from .checkpoint import Checkpoints
 from .config import Config, make_config
 from .envs import make_env
+from .interface import agent_losses
 from .errors import LsrlError, is_count, require
+from .live import MetricsLog, live_folder
 from .loop import run as run_loop
 
 __all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "finished_run", "run_name", "build_agent"]
@@ -146,7 +149,7 @@ def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
 def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress=True,
           torch_threads: int = 1, resume: bool = False, overwrite: bool = False,
           checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False,
-          device: str = "auto", deterministic: bool = True) -> RunResult:
+          device: str = "auto", deterministic: bool = True, tensorboard: bool = False) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
@@ -159,7 +162,9 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     checkpoint is never replaced silently: pass resume=True to keep it or overwrite=True to start over.
     Checkpoints are removed once the run folder is written (keep_checkpoint=True keeps the final one).
     `device` ("auto": CUDA when available, else CPU; see `devices`) is where the networks live; it is
-    recorded in the run's versions. On CUDA, `deterministic` turns on deterministic kernels.
+    recorded in the run's versions. On CUDA, `deterministic` turns on deterministic kernels. With a
+    run_dir the run's metrics grow in `live.live_folder(run_dir)` while it trains and end up in the run
+    folder as metrics.csv (`tensorboard=True`: TensorBoard event files too, in tensorboard/).
     """
     import torch
     from threadpoolctl import threadpool_limits
@@ -178,6 +183,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     env = _with_fault(env, config)
     agent = build_agent(config, env, device)
+    metrics = None if run_dir is None else MetricsLog(live_folder(run_dir) / "metrics.csv", list(agent_losses(agent)),
+                                                      tensorboard=tensorboard)
     bar = progress if not isinstance(progress, bool) else tqdm(
         total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}", unit="step",
         disable=not progress, leave=False)
@@ -191,10 +198,12 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
             out = run_loop(agent, criterion, env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
                            eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
-                           checkpoints=checkpoints)
+                           checkpoints=checkpoints, metrics=metrics)
     finally:
         if bar is not progress:
             bar.close()
+        if metrics is not None:
+            metrics.close()
     log = out.switches
     result = RunResult(
         config=config, switch_steps=np.asarray(log.steps, dtype=np.int64),
@@ -205,7 +214,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
                                np.asarray(log.trace_values, dtype=np.float64)]).reshape(-1, 2),
         updates=out.updates, wall_time=out.wall_time, versions=versions(device), records=criterion.records())
     if run_dir is not None:
-        save_run(result, run_dir)
+        save_run(result, run_dir, extras=metrics.files())
+        metrics.clear()
     if checkpoints is not None:
         checkpoints.clear(keep_last=keep_checkpoint)
     return result
@@ -269,8 +279,9 @@ def _csv_text(header, rows) -> str:
     return buf.getvalue()
 
 
-def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
-    """Write the run folder atomically: built beside the target, renamed into place when complete."""
+def save_run(result: RunResult, run_dir: str | os.PathLike, extras: dict[str, Path] | None = None) -> Path:
+    """Write the run folder atomically: built beside the target, renamed into place when complete.
+    `extras` (name -> file or folder, e.g. the live metrics.csv) are copied into it."""
     final = Path(run_dir)
     final.parent.mkdir(parents=True, exist_ok=True)
     for stale in [*final.parent.glob(f".{final.name}.partial-*"), *final.parent.glob(f".{final.name}.old-*")]:
@@ -298,6 +309,8 @@ def save_run(result: RunResult, run_dir: str | os.PathLike) -> Path:
                             statistic=result.trace[:, 1])
         if result.records:
             np.savez_compressed(tmp / "records.npz", **result.records)
+        for name, path in (extras or {}).items():
+            (shutil.copytree if Path(path).is_dir() else shutil.copyfile)(path, tmp / name)
         tmp.chmod(0o755)  # mkdtemp makes it owner-only
         old = None
         if final.exists():  # keep the old run until the new one is in place

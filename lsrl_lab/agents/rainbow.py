@@ -217,6 +217,10 @@ class RainbowAgent:
         self.learn(self.replay.sample(c.minibatch_size, c.beta_start + (1 - c.beta_start) * progress))
         return True
 
+    def losses(self) -> dict[str, float]:
+        """The last update's C51 loss (CleanRL's c51.py logs it as losses/loss)."""
+        return {"losses/loss": self.last_loss}
+
     def learn(self, batch) -> float:
         """Distributional double-Q loss with importance weights; priorities become the per-sample loss."""
         dev = self.device  # the replay is in host memory: each field crosses once (devices.to_device)

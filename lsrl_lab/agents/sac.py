@@ -375,6 +375,13 @@ class SACAgent:
                             "log_prob": log_prob.detach().mean().item()}
         return self.last_losses
 
+    def losses(self) -> dict[str, float]:
+        """The last update's losses under CleanRL's sac_continuous_action names: qf_loss is the mean of the
+        two critics' MSE, actor_loss E[alpha log pi - min Q]."""
+        last = self.last_losses
+        return {"losses/qf_loss": last["critic"] / 2 if last else float("nan"),
+                "losses/actor_loss": last["actor"] if last else float("nan")}
+
     def deploy(self) -> None:
         """theta_dep <- theta_onl for the actor (Alg. 1, line 7): an in-place parameter copy."""
         with torch.no_grad():
