@@ -46,8 +46,10 @@ class RunSettings:
     """Env steps between evaluations of the deployed policy."""
     eval_episodes: int = 100
     """Episodes per evaluation (Atari: full games)."""
-    checkpoint_every: int = 0
-    """Env steps between checkpoints of the whole run state (0: none); see docs/checkpoints.md."""
+    checkpoint_every: int = field(default=0, compare=False)
+    """Env steps between checkpoints of the whole run state (0: none); see docs/checkpoints.md. How a run
+    is saved, not what it is: configs that differ only here are equal, share a run folder name, and a
+    run resumes under another cadence (`Config.identity`)."""
 
     def __post_init__(self):
         for name in ("total_steps", "eval_every", "eval_episodes"):
@@ -195,6 +197,13 @@ class Config:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["criterion_params"] = dict(self.criterion_params)
+        return d
+
+    def identity(self) -> dict:
+        """`to_dict` without what does not change the run (the checkpoint cadence): what run folder names,
+        finished-run lookups and checkpoint matching compare."""
+        d = self.to_dict()
+        d["run"].pop("checkpoint_every")
         return d
 
     @classmethod

@@ -11,6 +11,7 @@ runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
 import json
@@ -121,9 +122,13 @@ def run_name(config: Config) -> str:
     settings appended ("...-seed0-3f2a9c1e"), so runs that differ never share a folder.
     """
     name = f"{config.env.replace(':', '-')}-{config.criterion}-{config.preset}-seed{config.seed}"
-    if config == make_config(config.env, config.criterion, preset=config.preset, seed=config.seed):
+    preset = make_config(config.env, config.criterion, preset=config.preset, seed=config.seed)
+    if config == preset:  # equality ignores the checkpoint cadence
         return name
-    digest = hashlib.sha1(json.dumps(config.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+    # the digest takes the cadence at the preset's value: no cadence changes a name, and the names made
+    # before the cadence left the run's identity stay what they were
+    named = dataclasses.replace(config, run=dataclasses.replace(config.run, checkpoint_every=preset.run.checkpoint_every))
+    digest = hashlib.sha1(json.dumps(named.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
     return f"{name}-{digest}"
 
 
@@ -225,9 +230,9 @@ def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resu
                  overwrite: bool) -> Checkpoints | None:
     """The run's checkpoint folder, after refusing to replace an existing run or checkpoint silently."""
     folder = checkpoint_dir or (None if run_dir is None else checkpoint_folder(run_dir))
-    checkpoints = None if folder is None else Checkpoints(folder, config.run.checkpoint_every, config.to_dict(),
+    checkpoints = None if folder is None else Checkpoints(folder, config.run.checkpoint_every, config.identity(),
                                                           keep_final=keep_final,
-                                                          normalize=lambda d: Config.from_dict(d).to_dict())
+                                                          normalize=lambda d: Config.from_dict(d).identity())
     if resume or overwrite:
         if overwrite and checkpoints is not None:
             checkpoints.clear()

@@ -181,6 +181,21 @@ def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
         lsrl_lab.train(other, run_dir, progress=False, resume=True, checkpoint_dir=checkpoint_folder(run_dir))
 
 
+def test_a_run_resumes_under_another_checkpoint_cadence(tmp_path):
+    """The cadence is how a run is saved, not what it is: the same folder name, its checkpoint accepted, the
+    resumed run equal to an uninterrupted one (e.g. a benchmark's run continued by `lsrl-lab run --resume`
+    with its own --set checkpoint_every)."""
+    cfg = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=300)
+    later = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=500)
+    assert later == cfg and run_name(later) == run_name(cfg) == "gymic-fix-smoke-seed0"
+    reference = lsrl_lab.train(cfg, progress=False)
+    run_dir = tmp_path / run_name(cfg)
+    _crash_at(cfg, run_dir, 700)
+    resumed = lsrl_lab.train(later, run_dir, progress=False, resume=True)
+    assert_same_run(reference, resumed)
+    assert lsrl_lab.runs.finished_run(cfg, run_dir) is not None  # and the finished folder is this config's
+
+
 def test_a_checkpoint_from_before_a_field_was_added_resumes_at_that_fields_default(tmp_path):
     """A Rainbow field added to the library since the checkpoint was written (here `precision`, at its
     default) does not make it "another config": it is read back as a run folder's config.json is, and
