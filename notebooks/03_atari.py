@@ -619,9 +619,11 @@ if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-03-"))
 else:
     RUN_DIR = Path("..") / "runs" / "lessons-atari-paper"
-probe_cfg = next(c for c in configs if c.criterion == "none" and c.seed == SEEDS[0])
+# the None run of the first seed keeps the Fig. 2 record (criterion none's probe_every, section 4)
+probe_cfg = lsrl_lab.make_config(GAME, "none", preset=PRESET, seed=SEEDS[0], probe_every=FIG2_EVERY,
+                                 probe_batch=FIG2_BATCH, probe_recent=FIG2_RECENT)
+configs = [probe_cfg if c.criterion == "none" and c.seed == SEEDS[0] else c for c in configs]
 others = [c for c in configs if c != probe_cfg]
-FIG2_FILE = RUN_DIR / f"fig2-{lsrl_lab.runs.run_name(probe_cfg)}-every{FIG2_EVERY}-batch{FIG2_BATCH}.npz"
 
 
 def finished(cfg):
@@ -632,7 +634,7 @@ def finished(cfg):
 first = configs[0]
 probe_s = (first.total_steps - first.agent.learning_starts) / first.agent.replay_period / FIG2_EVERY \
     * (policy_check_s + feature_check_s) * FIG2_BATCH / 512          # the Fig. 2 probes
-probe_needed = finished(probe_cfg) is None or not FIG2_FILE.exists()
+probe_needed = finished(probe_cfg) is None
 to_train = [c for c in others if finished(c) is None]
 estimate = (probe_needed * (run_seconds(probe_cfg) + probe_s)
             + sum(run_seconds(c) for c in to_train) / min(JOBS, max(len(to_train), 1)))
@@ -645,28 +647,20 @@ print(f"this notebook trains {len(to_train) + probe_needed} runs: about "
 # %% [markdown]
 # ### 3.2 Train
 #
-# The None run of the first seed goes through `diagnostics.update_differences` (section 4), which
-# trains an ordinary None run and, before each deployment, measures how much the update changed the
-# policy and the features. The probe draws its states from the criterion's own random generator and
-# only reads the networks, so the run is the None run — same switches, same evaluations (checked
-# once by comparing with a plain `train`; exercise 3 asks you to check it too) — and it is saved as
-# that run. The other runs go through `lsrl_lab.compare(..., resume=True)`, which loads a run
-# instead of training it when its folder already holds the same config. With the `paper` budget the
-# folder is `runs/lessons-atari-paper/`, so a rerun reuses every finished run (and the Fig. 2 record
-# saved beside them).
+# The None run of the first seed is built with `probe_every` (criterion none's Fig. 2 probe, section
+# 4): it trains an ordinary None run and, before each deployment, measures how much the update changed
+# the policy and the features. The probe draws its states from the criterion's own random generator and
+# only reads the networks, so the run is the None run — same switches, same evaluations (tested in
+# `tests/test_domains.py`; exercise 3 asks you to check it too) — and the record is saved in its run
+# folder (`records.npz`, read back by `diagnostics.from_run`). The other runs go through
+# `lsrl_lab.compare(..., resume=True)`, which loads a run instead of training it when its folder already
+# holds the same config. With the `paper` budget the folder is `runs/lessons-atari-paper/`, so a rerun
+# reuses every finished run, the Fig. 2 record with it.
 
 # %%
 start = time.perf_counter()
-if probe_needed:
-    record = diagnostics.update_differences(probe_cfg, every=FIG2_EVERY, batch_size=FIG2_BATCH,
-                                            recent=FIG2_RECENT)
-    lsrl_lab.runs.save_run(record.run, RUN_DIR / lsrl_lab.runs.run_name(probe_cfg))
-    np.savez_compressed(FIG2_FILE, steps=record.steps, action_difference=record.action_difference,
-                        feature_similarity=record.feature_similarity)
-else:
-    with np.load(FIG2_FILE) as z:
-        record = diagnostics.UpdateDifferences(z["steps"], z["action_difference"], z["feature_similarity"],
-                                               run=finished(probe_cfg))
+record = diagnostics.from_run(lsrl_lab.train(probe_cfg, RUN_DIR / lsrl_lab.runs.run_name(probe_cfg),
+                                             resume=True))  # resume: reuse the finished run
 rest = iter(lsrl_lab.compare(others, out_dir=RUN_DIR, jobs=JOBS, resume=True))   # resume: reuse finished runs
 results = [record.run if c == probe_cfg else next(rest) for c in configs]
 print(f"{len(to_train) + probe_needed} runs trained in {time.perf_counter() - start:.0f} s, "
@@ -1102,8 +1096,9 @@ print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loa
 # 2. **Life loss.** Using section 1.6, measure on Breakout how many training episodes one game of a
 #    random policy has, over 10 seeds. Why must an agent not bootstrap across a life loss, yet the
 #    evaluation play on through it?
-# 3. **The probe does not perturb the run.** Train `probe_cfg` with a plain `lsrl_lab.train` and
-#    compare its `switch_steps`, `eval_curve` and `episode_returns` with those of `record.run`. What
+# 3. **The probe does not perturb the run.** Train `probe_cfg` without the probe (`dataclasses.replace`
+#    its `criterion_params` with `{}`) and compare its `switch_steps`, `eval_curve` and
+#    `episode_returns` with those of `record.run`. What
 #    would break this if the probe drew its states from the replay's own random generator instead?
 # 4. **Reset-checking vs periodic checks.** Rerun the feature run with `check="periodic",
 #    check_every=32` (the released Atari script's schedule) and with `force_interval=0`. How do the cost
