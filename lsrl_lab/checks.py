@@ -1,18 +1,23 @@
 """Self-checks for the exercises: each compares a student's function with the library's reference.
 
-One check per exercise of `exercises/` (solutions in `solutions/`, built by `lsrl_lab.course`):
+One check per exercise step of `exercises/` (solutions in `solutions/`, built by `lsrl_lab.course`):
 
     from lsrl_lab import checks
-    checks.check_fix(should_switch)          # prints "✓ FIX_n (should_switch): all 120 cases pass"
+    checks.check_fix(should_switch)          # prints "✓ FIX_n (should_switch): all 113 cases pass"
 
 Every check runs the student's code on fresh random inputs (a numpy Generator seeded from entropy,
 or from `seed=` to reproduce a failure) plus hand-picked edge cases, and either prints one ✓ line or
-raises AssertionError naming the failing input, the expected value and the value it got. A stub that
-still raises NotImplementedError fails with "... is not implemented yet". The checks call the library
-(criteria, metrics, hashing) for the expected values; they never print the reference's code. Each check
-carries a catalogue of known mistakes (see "known mistakes" below): a failure that matches one adds
-"known mistake: <hint>". `compare` is the public helper to write a new exercise's check with
-(docs/instructors.md).
+raises AssertionError naming the failing input, the expected value and the value it got (for arrays,
+the first differing entry and its two values), with an invariant the answer breaks where one applies
+(a probability mass that is not 1, a negative KL, ...). No answer makes a check crash: whatever the
+student's code raises or returns, the failure is the check's own message. A stub that still raises
+NotImplementedError fails with "... is not implemented yet". The checks call the library (criteria,
+metrics, hashing, agents) for the expected values; they never print the reference's code.
+
+Each check carries a catalogue of known mistakes, `MISTAKES[check name]` (see "known mistakes" below):
+a failing answer that behaves exactly like one of them, on every case of three seeds, is told
+"known mistake: <hint>"; any other failure names no mistake. `compare` is the public helper to write a
+new exercise's check with (docs/instructors.md).
 
 | check | exercise | student's code | reference |
 |---|---|---|---|
@@ -22,13 +27,28 @@ carries a catalogue of known mistakes (see "known mistakes" below): a failure th
 | check_rsi | ex02 | `rsi(reward, cost, ref_reward, ref_cost, sigma=0.2) -> float` | `metrics.rsi` |
 | check_visitation | ex03 | `phi(A, x)`, `is_switch_count(n)`, `VisitationCounter(A).visit(obs, action)` | `hashing.SimHash`, `criteria.visitation.Visitation` |
 | check_info | ex04 | `InfoSwitch(dim, lam).observe(h, psi)`, `.on_switch()` | `criteria.info.Info` |
+| check_change_detector | ex05 | `snapshot(net)`, `changed(before, net) -> bool` | `torch.equal` on every tensor of `state_dict()` |
 | check_silent_bug | ex05 | `deploy(deployed, online) -> nn.Module` | theta_dep <- theta_onl as a copy |
+| check_c51_projection | ex06 | `project(next_probs, returns, discounts, support) -> (B, N)` | `agents.rainbow.project_distribution` |
+| check_tanh_log_prob | ex07 | `log_prob(u, mean, log_std) -> (B,)` | `agents.sac.tanh_gaussian_log_prob` |
+| check_gaussian_kl | ex08 | `kl(mean_p, log_std_p, mean_q, log_std_q)`, per dimension | `criteria.functional.gaussian_kl` |
+| check_exact_values | ex09 | `exact_values(P, rewards, terminal, gamma) -> V` | a linear solve, V = 0 at terminal states |
+| check_td_targets | ex09 | `td_targets(rewards, next_states, final_states, terminated, truncated, values, gamma)` | r + gamma V(final) (1 - terminated) |
+| check_leak_detector | ex10 | `leaky_rows(stacked_ids) -> (T,) bool` | entries of another episode than the newest |
+| check_frame_stacks | ex10 | `stack_frames(frames, episode_starts, k) -> (T, k, ...)` | `replay.FrameStack` |
+| compare | yours | any pure function | yours (docs/instructors.md) |
+| plugged_in | ex06, ex07 | swaps the student's function into the library for a real run | — |
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
+import io
+import itertools
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -54,20 +74,40 @@ __all__ = ["compare", "plugged_in", "check_fix", "check_feature_similarity", "ch
 # --- shared machinery -------------------------------------------------------------------------------
 
 
+def _numpy(x) -> np.ndarray:
+    return x.detach().cpu().float().numpy() if isinstance(x, torch.Tensor) and x.dtype == torch.bfloat16 \
+        else x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+
+
 def _short(x, limit: int = 8) -> str:
-    """A compact, one-line picture of an input: small arrays in full, large ones by shape."""
-    if isinstance(x, torch.Tensor):
-        x = x.detach().cpu().numpy()
-    if isinstance(x, np.ndarray):
-        if x.size <= limit:
+    """A compact, one-line picture of an input: small arrays in full (whole numbers as integers), large
+    ones by shape."""
+    try:
+        if isinstance(x, (torch.Tensor, np.ndarray)):
+            x = _numpy(x)
             flat = x.reshape(-1)
-            if np.all(np.abs(flat) == 1):  # sign vectors read best as integers
-                flat = flat.astype(int)
-            return np.array2string(flat, precision=4, separator=", ", max_line_width=10 ** 6)
-        return f"array(shape={x.shape}, dtype={x.dtype})"
-    if isinstance(x, float):
-        return repr(float(np.float64(x)))
-    return repr(x)
+            if flat.dtype.kind == "f" and flat.size and np.all(np.isfinite(flat)) and np.all(flat == np.round(flat)) \
+                    and np.all(np.abs(flat) < 1e6):
+                flat = flat.astype(np.int64)  # sign vectors, ids and counts read best as integers
+            text = np.array2string(flat, separator=", ", max_line_width=10 ** 6, threshold=limit, edgeitems=3,
+                                   formatter={"float_kind": lambda v: f"{v:.4g}"})
+            return text if x.size <= limit else f"array(shape={x.shape}) {text}"
+        if isinstance(x, float):
+            return repr(float(np.float64(x)))
+        text = repr(x)
+        return text if len(text) <= 200 else text[:200] + "..."
+    except Exception:  # noqa: BLE001  (a picture of an odd object must not break the message)
+        return f"<{type(x).__name__}>"
+
+
+def _difference(want: np.ndarray, got: np.ndarray, rel_tol: float, abs_tol: float) -> str:
+    """Where two arrays of the same shape first differ, with both values there."""
+    bad = ~np.isclose(got, want, rtol=rel_tol, atol=abs_tol, equal_nan=True)
+    if not bad.any():
+        return ""
+    index = tuple(int(i) for i in np.argwhere(bad)[0])
+    return (f"\n  first difference at index {index}: expected {float(want[index]):.6g}, got {float(got[index]):.6g} "
+            f"({int(bad.sum())} of {bad.size} entries differ)")
 
 
 class _Run:
@@ -84,27 +124,52 @@ class _Run:
     def _where(self) -> str:
         return f"\n  (replay this exact case with seed={self.replay_seed})"
 
-    def call(self, fn, what: str, *args, **kwargs):
-        """Call the student's fn; a stub or a crash becomes an AssertionError that names the input."""
+    def call(self, fn, what, *args, **kwargs):
+        """Call the student's fn; a stub or a crash becomes an AssertionError that names the input (`what`, a
+        string or a function that writes it)."""
         try:
             return fn(*args, **kwargs)
         except NotImplementedError as e:
             detail = f" ({e})" if str(e) else ""
             raise AssertionError(f"✗ {self.label}: {_name(fn)} is not implemented yet{detail}") from None
         except Exception as e:  # the student's own bug: report it against the input that caused it
+            what = what() if callable(what) else what
             raise AssertionError(f"✗ {self.label}: {what} raised {type(e).__name__}: {e}"
                                  f"{self._where()}") from e
 
-    def fail(self, what: str, expected, got, why: str = ""):
-        """Strings are descriptions and shown as they are; values are shown by repr."""
+    def fail(self, what, expected, got, why: str = ""):
+        """Strings are descriptions and shown as they are; values are shown by _short."""
+        what = what() if callable(what) else what
         def show(v):
-            return v if isinstance(v, str) else repr(v)
+            return v if isinstance(v, str) else _short(v)
         note = f"\n  hint: {why}" if why else ""
         raise AssertionError(f"✗ {self.label}: {what}\n  expected {show(expected)}\n  got      {show(got)}"
                              f"{note}{self._where()}")
 
+    @contextlib.contextmanager
+    def case(self):
+        """One case of a stateful check (a stream, a pair of networks): counted when it passes. While the
+        check is replayed against the catalogue (see "known mistakes"), its outcome is recorded instead
+        and the check goes on with the next case."""
+        if _replaying is None:
+            yield
+            self.cases += 1
+            return
+        try:
+            yield
+        except AssertionError as e:
+            _replaying.first = _replaying.first or (e if _replaying.live else None)
+            core = str(e).split("\n  (replay")[0].split("\n  hint:")[0]
+            for name in _replaying.names:  # a live run's messages name the student's functions; replays say <fn>
+                core = re.sub(rf"(?<![\w.<]){re.escape(name)}(?![\w>])", "<fn>", core)
+            _replaying.add(("case", core))
+        else:
+            _replaying.add(("case", None))
+            self.cases += 1
+
     def passed(self) -> None:
-        print(f"✓ {self.label}: all {self.cases} cases pass")
+        if _judging():
+            print(f"✓ {self.label}: all {self.cases} cases pass")
 
 
 def _fresh_seed() -> int:
@@ -113,6 +178,8 @@ def _fresh_seed() -> int:
 
 
 def _name(fn) -> str:
+    if _replaying is not None and not _replaying.live:  # replays compare answers whatever their names
+        return "<fn>"
     return getattr(fn, "__qualname__", None) or getattr(fn, "__name__", None) or type(fn).__name__
 
 
@@ -122,14 +189,14 @@ def _as_bool(run: _Run, what: str, got) -> bool:
         got = bool(got.item())
     if isinstance(got, (bool, np.bool_)):
         return bool(got)
-    run.fail(what, "a bool (True or False)", repr(got), why=f"return a bool, not {type(got).__name__}")
+    run.fail(what, "a bool (True or False)", _short(got), why=f"return a bool, not {type(got).__name__}")
 
 
 def _as_float(run: _Run, what: str, got) -> float:
     try:
         return float(got)
-    except (TypeError, ValueError):
-        run.fail(what, "a float", repr(got), why=f"return one number, not {type(got).__name__}")
+    except Exception:  # noqa: BLE001  (a list, a tensor of many entries, None, ...)
+        run.fail(what, "one number", _short(got), why=f"return one number, not {type(got).__name__}")
 
 
 @contextlib.contextmanager
@@ -145,33 +212,39 @@ def plugged_in(module, name: str, function):
 
 
 # --- known mistakes ------------------------------------------------------------------------------------
-# Every check carries a catalogue of plausible wrong answers, each with the hint that names it. When a
-# student's answer fails, the catalogue is replayed on the same seed: a mistake that fails the same way
-# (pure functions: gives the same output on every case; stateful checks: fails at the same case with the
-# same message) is named in the failure. CI runs every catalogued mistake through its check
-# (tests/test_mistakes.py) and asserts that it fails with its own hint.
+# Every check carries a catalogue of plausible wrong answers, MISTAKES[check name] = {hint: {parameter of the
+# check: the wrong function or class}}. A check records the outcome of every case of the student's run: for a
+# pure function its output, for a stateful check (a class, a network) whether the case passed and, if not, its
+# message. When the run fails, each catalogued mistake (put in place of the parameters it names) is replayed
+# on the same seed, then on MISTAKE_SEEDS - 1 more seeds (the student's answer too, with a quarter of the random
+# cases): a mistake is named only when its record equals the answer's on every case of every seed; otherwise
+# the failure names none. CI runs every catalogued mistake through its check (tests/test_mistakes.py: each is
+# told its own hint) and wrong answers of its own that are in no catalogue (tests/test_checker_uncatalogued.py:
+# none is told a mistake, none crashes the check).
 
 MISTAKES: dict[str, dict[str, dict]] = {}
 """check name -> {hint: {parameter of the check: the wrong function or class}}."""
+MISTAKE_SEEDS = 3
 
 
-class _Failed(Exception):
+def _answers(parameter: str, catalogue: dict) -> dict:
+    """{hint: wrong function} of a one-parameter check as MISTAKES holds it: {hint: {parameter: wrong}}."""
+    return {hint: {parameter: wrong} for hint, wrong in catalogue.items()}
+
+
+class _Failed:
     """An output that is an exception: recorded, so that two answers that crash alike count as alike."""
 
-    def __init__(self, error: BaseException, returned=None):
+    def __init__(self, error: BaseException, returned=None, raised: bool = False):
         self.text = f"{type(error).__name__}: {error}"
-        self.returned = returned
-        """What the function returned, when it returned the wrong type (None when it raised)."""
-
-    def __eq__(self, other):
-        return isinstance(other, _Failed) and other.text == self.text
-
-    __hash__ = None
+        self.returned, self.raised = returned, raised
+        """What the function returned when it returned the wrong type; raised: it raised instead."""
 
 
 def _same(a, b, rel_tol: float, abs_tol: float) -> bool:
+    """Two outputs (bool, float, np.ndarray or _Failed) alike within the tolerances; never raises."""
     if isinstance(a, _Failed) or isinstance(b, _Failed):
-        return a == b
+        return isinstance(a, _Failed) and isinstance(b, _Failed) and a.text == b.text
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
                 and bool(np.allclose(a, b, rtol=rel_tol, atol=abs_tol, equal_nan=True)))
@@ -180,27 +253,162 @@ def _same(a, b, rel_tol: float, abs_tol: float) -> bool:
     return math.isclose(a, b, rel_tol=rel_tol, abs_tol=abs_tol) or (math.isnan(a) and math.isnan(b))
 
 
+class _Diverged(Exception):
+    """A replayed answer's record left the record it is compared with: it is not that mistake."""
+
+
+class _Record:
+    """The outcome of every case of one run of a check; with `against`, it stops at the first difference."""
+
+    def __init__(self, against: list | None = None, live: bool = False):
+        self.items: list | None = []
+        self.against, self.live = against, live
+        self.names: list[str] = []
+        self.first: AssertionError | None = None
+        """live: the student's own run (it prints, and judges); its first failure, raised when the run is over."""
+
+    def add(self, item) -> None:
+        i = len(self.items)
+        self.items.append(item)
+        if self.against is not None and (i >= len(self.against) or not _alike(item, self.against[i])):
+            raise _Diverged
+
+
+def _alike(a, b) -> bool:
+    if a[0] != b[0]:
+        return False
+    if a[0] == "value":  # ("value", output, (rel_tol, abs_tol)) from compare
+        return _same(a[1], b[1], *a[2])
+    return a[1] == b[1]  # ("case", None or the failure's message) from a stateful check
+
+
+_replaying: _Record | None = None
+"""The record being written while a check is replayed (None in a normal run)."""
+
+
+def _live(check, arguments: dict) -> _Record:
+    """The student's run of check(**arguments), recorded whole: its first failure is kept, not raised."""
+    global _replaying
+    previous, record = _replaying, _Record(live=True)
+    record.names = sorted({_name(value) for value in arguments.values() if callable(value)}, key=len, reverse=True)
+    _replaying = record
+    try:
+        check(**arguments)
+    except AssertionError as failure:  # outside any case: nothing to compare the catalogue with
+        record.first = record.first or failure
+        record.items = None
+    finally:
+        _replaying = previous
+    return record
+
+
+def _judging() -> bool:
+    """Whether this run says what fails (a plain or a live run, before its first failure), not only records."""
+    return _replaying is None or (_replaying.live and _replaying.first is None)
+
+
+def _record(check, arguments: dict, against: list | None = None) -> list | None:
+    """Replay check(**arguments) silently and return its record; None where it leaves `against` (or breaks)."""
+    global _replaying
+    previous, _replaying = _replaying, _Record(against)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            check(**arguments)
+        items = _replaying.items
+        return items if against is None or len(items) == len(against) else None
+    except Exception:  # noqa: BLE001  (_Diverged, or an answer that breaks the check outside its cases)
+        return None
+    finally:
+        _replaying = previous
+
+
+def _known_mistake(check, arguments: dict, candidates: list, mine: list) -> str | None:
+    """The hint of the candidate whose record equals the answer's (`mine`, on arguments' seed) on every case, there
+    and on MISTAKE_SEEDS - 1 more seeds. An answer that crashes on every case is only told its crash."""
+    if all(item[0] == "value" and isinstance(item[1], _Failed) and item[1].raised for item in mine):
+        return None
+    for extra in range(MISTAKE_SEEDS):
+        if extra:
+            arguments = dict(arguments, seed=(int(arguments["seed"]) + 1) % 2 ** 32)
+            if "cases" in arguments:  # the seeds after the first: a quarter of the random cases, at least 5
+                arguments["cases"] = min(arguments["cases"], max(5, arguments["cases"] // 4))
+            mine = _record(check, arguments)
+            if mine is None:
+                return None
+        candidates = [(hint, wrong) for hint, wrong in candidates
+                      if _record(check, dict(arguments, **wrong), against=mine) is not None]
+        if not candidates:
+            return None
+    return candidates[0][0]
+
+
+def _judged(check, arguments: dict, catalogue: dict):
+    """check(**arguments); a failure that behaves like a catalogued mistake is told its hint."""
+    candidates = [(hint, answer) for hint, answer in catalogue.items()
+                  if all(arguments.get(parameter) is not None for parameter in answer)]
+    if _replaying is not None or not candidates:
+        return check(**arguments)
+    record = _live(check, arguments)
+    if record.first is None:
+        return None
+    message = str(record.first)
+    hint = None if "is not implemented yet" in message or record.items is None else \
+        _known_mistake(check, arguments, candidates, record.items)
+    if hint is None:
+        raise record.first
+    head, sep, tail = message.partition("\n  (replay")
+    raise AssertionError(f"{head}\n  known mistake: {hint}{sep}{tail}") from record.first.__cause__
+
+
+class _WrongCall(TypeError):
+    """A check called without what it needs (the caller's mistake, raised as it is)."""
+
+
+def _catalogued(check):
+    """Every shipped check: its failures are judged against MISTAKES[its name], and whatever goes wrong inside
+    it ends as one AssertionError, never as a traceback of the checker."""
+    signature = inspect.signature(check)
+
+    @functools.wraps(check)
+    def wrapper(*args, **kwargs):
+        bound = signature.bind(*args, **kwargs)
+        bound.apply_defaults()
+        arguments = dict(bound.arguments)
+        if arguments.get("seed") is None:
+            arguments["seed"] = _fresh_seed()
+        try:
+            return _judged(check, arguments, MISTAKES.get(check.__name__, {}))
+        except (AssertionError, _WrongCall):
+            raise
+        except Exception as error:  # a bug of the checker, not of the answer: say so, in one message
+            raise AssertionError(f"✗ {check.__name__}: internal error of the check, not of your answer "
+                                 f"({type(error).__name__}: {error}); please report it with seed="
+                                 f"{arguments['seed']}") from error
+    return wrapper
+
+
 def _kind(value):
-    """What a reference returns: bool, float (one number) or np.ndarray (an array or a tensor)."""
+    """What a reference returns: bool, float (one number) or np.ndarray (an array or a tensor, bools included)."""
     if isinstance(value, (bool, np.bool_)):
         return bool
-    if isinstance(value, (torch.Tensor, np.ndarray)) and np.ndim(value if isinstance(value, np.ndarray)
-                                                                     else value.detach().cpu().numpy()) > 0:
+    if isinstance(value, (torch.Tensor, np.ndarray)) and _numpy(value).ndim > 0:
         return np.ndarray
     return float
 
 
 def _as_kind(got, kind):
     """got as the reference's kind, or _Failed naming what came back."""
-    if kind is bool:
-        if isinstance(got, torch.Tensor) and got.numel() == 1:
-            got = got.item()
-        return bool(got) if isinstance(got, (bool, np.bool_)) else _Failed(TypeError(f"returned {got!r}"), got)
     try:
+        if kind is bool:
+            if isinstance(got, torch.Tensor) and got.numel() == 1 and got.dtype == torch.bool:
+                got = got.item()
+            return bool(got) if isinstance(got, (bool, np.bool_)) else _Failed(TypeError(f"returned {got!r}"), got)
         if kind is np.ndarray:
-            return np.asarray(got.detach().cpu().numpy() if isinstance(got, torch.Tensor) else got, dtype=np.float64)
+            return np.asarray(_numpy(got), dtype=np.float64)
+        if isinstance(got, (bool, np.bool_)):
+            return _Failed(TypeError(f"returned {got!r}"), got)
         return float(got)
-    except (TypeError, ValueError, AttributeError) as e:
+    except Exception as e:  # noqa: BLE001  (None, a string, a list of tensors, a tensor of many entries, ...)
         return _Failed(e, got)
 
 
@@ -208,17 +416,25 @@ def _copied(value):
     return value.clone() if isinstance(value, torch.Tensor) else value.copy() if hasattr(value, "copy") else value
 
 
+def _copies(case: dict) -> dict:
+    return {k: _copied(v) for k, v in case.items()}
+
+
 def _output(fn, case: dict, kind):
     """fn(**case) as the reference's kind, or _Failed; never raises."""
     try:
-        return _as_kind(fn(**{k: _copied(v) for k, v in case.items()}), kind)
+        got = fn(**_copies(case))
     except Exception as e:  # noqa: BLE001  (a wrong answer may crash: that is its output)
-        return _Failed(e)
+        return _Failed(e, raised=True)
+    return _as_kind(got, kind)
+
+
+_WANTED = {bool: "a bool (True or False)", float: "one number", np.ndarray: "an array or a tensor"}
 
 
 def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: int = 100, name: str | None = None,
             label: str | None = None, seed=None, rel_tol: float = 1e-9, abs_tol: float = 1e-12, why=None,
-            replay_seed=None) -> None:
+            replay_seed=None, invariants=()) -> None:
     """Check a student's pure function against the reference on edge cases and random cases; name known mistakes.
 
     Args:
@@ -227,122 +443,78 @@ def compare(student, reference, cases, *, edge_cases=(), mistakes=None, draws: i
         cases: `draw(rng) -> dict` of keyword arguments (called `draws` times with a seeded Generator),
             or a list of such dicts.
         edge_cases: dicts of keyword arguments tried first (the hand-picked cases).
-        mistakes: {hint: wrong_fn}; when the student's outputs equal a wrong answer's on every case, the
-            failure names that hint ("known mistake: ...").
+        mistakes: {hint: wrong_fn}; when the student's outputs equal a wrong answer's on every case, with this
+            seed and two more, the failure names that hint ("known mistake: ..."); otherwise it names none.
         name: the function's name in messages (default: the reference's).
         why: optional `why(case) -> str`, a hint for the failing case itself.
+        invariants: functions `(case, got) -> str`: a property every right answer has (a mass of 1, a KL
+            >= 0), told when the student's output breaks it ("" when it holds).
         seed: replays a failure exactly (printed with it; `replay_seed` prints another, for a check that
             spawned this seed from its own).
 
     Prints one ✓ line, or raises AssertionError naming the first failing input, expected and got.
     Instructors: this is the helper to write a new exercise's check with (docs/instructors.md).
     """
+    seed = _fresh_seed() if seed is None else int(seed)
+
+    def run(student, seed):
+        _compare(student, reference, cases, edge_cases=edge_cases, draws=draws, name=name, label=label, seed=seed,
+                 rel_tol=rel_tol, abs_tol=abs_tol, why=why, replay_seed=replay_seed, invariants=invariants)
+    _judged(run, {"student": student, "seed": seed}, _answers("student", mistakes or {}))
+
+
+def _compare(student, reference, cases, *, edge_cases, draws, name, label, seed, rel_tol, abs_tol, why,
+             replay_seed, invariants) -> None:
     name = name or _name(reference)
     run = _Run(label or f"{name} ({_name(student)})", seed, replay_seed)
-    inputs = list(edge_cases) + (list(cases) if not callable(cases) else [cases(run.rng) for _ in range(draws)])
-    expected = [reference(**{k: _copied(v) for k, v in case.items()}) for case in inputs]
-    kind = _kind(expected[0])
-    expected = [_as_kind(e, kind) for e in expected]
-    outputs, first = [], None
-    for case, want in zip(inputs, expected):
+    drawn = (cases(run.rng) for _ in range(draws)) if callable(cases) else iter(cases)
+    kind = tolerance = None
+    for case in itertools.chain(edge_cases, drawn):  # drawn one by one: a replay stops at its first difference
+        if kind is None or _judging():  # a replay only records the student's outputs, whose kind the first gives
+            expected = reference(**_copies(case))
+            kind = kind or _kind(expected)
+            tolerance = (rel_tol, abs_tol) if kind is np.ndarray else (max(rel_tol, 1e-7), max(abs_tol, 1e-9))
         got = _output(student, case, kind)
-        outputs.append(got)
-        if first is None and not _same(got, want, rel_tol, abs_tol):
-            first = (case, want, got)
-        run.cases += first is None
-    if first is None:
-        run.passed()
-        return
-    case, want, got = first
+        if _replaying is not None:
+            _replaying.add(("value", got, tolerance))
+        if _judging() and not _same(got, want := _as_kind(expected, kind), rel_tol, abs_tol):
+            try:
+                _report(run, student, name, case, want, got, kind, (rel_tol, abs_tol), why, invariants)
+            except AssertionError as failure:
+                if _replaying is None:
+                    raise
+                _replaying.first = failure  # a live run: raised once every case is recorded
+        run.cases += 1
+    run.passed()
+
+
+def _report(run: _Run, student, name: str, case: dict, want, got, kind, tolerance, why, invariants) -> None:
+    """Fail with the first case the student's output differs on: the input, both values, what differs."""
     what = f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in case.items()) + ")"
-    note = why(case) if why else ""
-    known = None
-    for hint, wrong in (mistakes or {}).items():
-        theirs = [_output(wrong, c, kind) for c in inputs]
-        tolerance = (rel_tol, abs_tol) if kind is np.ndarray else (1e-7, 1e-9)
-        if all(_same(a, b, *tolerance) for a, b in zip(outputs, theirs)):
-            known = hint
-            break
-    if isinstance(got, _Failed) and got.returned is None:
-        if known is None or got.text.startswith("NotImplementedError"):
-            run.call(student, what, **case)  # a stub or a crash: reported against its input, as always
-        raise AssertionError(f"✗ {run.label}: {what} raised {got.text}\n  known mistake: {known}{run._where()}")
-    elif isinstance(got, _Failed):
-        what_kind = {bool: "a bool (True or False)", float: "one number", np.ndarray: "an array or a tensor"}[kind]
-        want, got = what_kind, repr(got.returned)
-        note = (note + "; " if note else "") + f"return {what_kind}, not {type(first[2].returned).__name__}"
-    elif kind is np.ndarray:
-        bad = ~np.isclose(got, want, rtol=rel_tol, atol=abs_tol, equal_nan=True) if got.shape == want.shape else None
-        where = f" (first differing entry at {tuple(int(i) for i in np.argwhere(bad)[0])})" \
-            if bad is not None and bad.any() else f" (shape {got.shape}, expected {want.shape})"
-        want, got = _short(want, 12), _short(got, 12) + where
-    if known is not None:
-        note = (note + "; " if note else "") + f"known mistake: {known}"
-    run.fail(what, want, got, why=note)
-
-
-def _message_core(message: str, names: list[str]) -> str:
-    """A failure without the label, the seed line, the hint and the functions' own names."""
-    body = message.split("\n  (replay")[0].split("\n  hint:")[0]
-    body = body.split(": ", 1)[1] if ": " in body else body
-    for n in names:
-        body = body.replace(n, "<fn>")
-    return body
-
-
-def _catalogued(check):
-    """Wrap a stateful check: on a failure, replay its catalogued mistakes on the same seed and name the one
-    that fails at the same case in the same way (where several do, further seeds decide between them)."""
-    import functools
-    import inspect
-    import io
-
-    signature = inspect.signature(check)
-
-    def failure(arguments: dict, seed: int) -> str | None:
+    notes = [why(case)] if why and why(case) else []
+    if isinstance(got, _Failed) and got.raised:
+        run.call(student, what, **_copies(case))  # a stub or a crash: reported against its input, with its traceback
+        run.fail(what, want, f"an error on the first call ({got.text})")  # (it did not raise the second time)
+    if isinstance(got, _Failed):
+        run.fail(what, _WANTED[kind], _short(got.returned),
+                 why="; ".join(notes + [f"return {_WANTED[kind]}, not {type(got.returned).__name__}"]))
+    for invariant in invariants:
         try:
-            with contextlib.redirect_stdout(io.StringIO()):
-                check(**dict(arguments, seed=seed))
-        except AssertionError as e:
-            return str(e)
-        return None
-
-    @functools.wraps(check)
-    def wrapper(*args, **kwargs):
-        bound = signature.bind(*args, **kwargs)
-        bound.apply_defaults()
-        if bound.arguments.get("seed") is None:
-            bound.arguments["seed"] = _fresh_seed()
-        seed = bound.arguments["seed"]
-        try:
-            return check(*bound.args, **bound.kwargs)
-        except AssertionError as first:
-            message = str(first)
-            if "is not implemented yet" in message:
-                raise
-            candidates = [(hint, answer) for hint, answer in MISTAKES.get(check.__name__, {}).items()
-                          if all(bound.arguments.get(p) is not None for p in answer)]
-            for extra in range(8):
-                names = [_name(bound.arguments[p]) for _, answer in candidates for p in answer] + \
-                        [_name(f) for _, answer in candidates for f in answer.values()]
-                mine = message if extra == 0 else failure(bound.arguments, seed + extra)
-                if mine is None:
-                    break
-                candidates = [(hint, answer) for hint, answer in candidates
-                              if _message_core(failure(dict(bound.arguments, **answer), seed + extra) or "", names)
-                              == _message_core(mine, names)]
-                if len(candidates) <= 1:
-                    break
-            if candidates:
-                head, sep, tail = message.partition("\n  (replay")
-                raise AssertionError(f"{head}\n  known mistake: {candidates[0][0]}{sep}{tail}") from None
-            raise
-    return wrapper
+            note = invariant(case, got)
+        except Exception:  # noqa: BLE001  (an odd output: the invariant has nothing to say)
+            note = ""
+        notes += [note] if note else []
+    if kind is np.ndarray:
+        detail = _difference(want, got, *tolerance) if got.shape == want.shape else \
+            f"\n  the shapes differ: expected {want.shape}, got {got.shape}"
+        want, got = _short(want, 12), _short(got, 12) + detail
+    run.fail(what, want, got, why="; ".join(notes))
 
 
 # --- ex01: FIX_n, sim(B) and the feature criterion (Sec. 4.1, 4.3, Eqs. 3-4) -------------------------
 
 
+@_catalogued
 def check_fix(should_switch, cases: int = 100, seed=None) -> None:
     """FIX_n: `should_switch(k, n)` is True exactly when env step k is a multiple of n (Alg. 2).
 
@@ -360,10 +532,10 @@ def check_fix(should_switch, cases: int = 100, seed=None) -> None:
         return Fix(n=n).decide(StepInfo(k, 0, False, None, 0, 1)).switch
 
     compare(should_switch, reference, draw, edge_cases=[{"k": k, "n": n} for k, n in edge], draws=cases,
-            mistakes=FIX_MISTAKES, name="should_switch", label="FIX_n (should_switch)", seed=seed)
+            name="should_switch", label="FIX_n (should_switch)", seed=seed)
 
 
-FIX_MISTAKES = {
+MISTAKES["check_fix"] = _answers("should_switch", {
     "k is 1-based (the first env step is k = 1): FIX_n switches at k = n, 2n, 3n, ..., not at k = 1":
         lambda k, n: (k - 1) % n == 0,
     "the arguments are (k, n), the step and the interval: test k % n, not n % k":
@@ -376,7 +548,7 @@ FIX_MISTAKES = {
         lambda k, n: k % n,
     "the switch comes at the step that completes n steps (k % n == 0), not at the one after it":
         lambda k, n: k % n == 1,
-}
+})
 
 
 def _feature_cases(rng: np.random.Generator, cases: int):
@@ -419,21 +591,22 @@ def check_feature_similarity(batch_similarity, cases: int = 50, seed=None, tol: 
     """
     run = _Run("sim(B) (batch_similarity)", seed)
     for desc, f_dep, f_onl in _feature_cases(run.rng, cases):
-        what = f"batch_similarity on {desc} (f_dep {tuple(f_dep.shape)}: {_short(f_dep)})"
-        expected = _ref_batch_similarity(f_dep, f_onl)
-        dep_in, onl_in = f_dep.clone(), f_onl.clone()
-        got = _as_float(run, what, run.call(batch_similarity, what, dep_in, onl_in))
-        if not (torch.equal(dep_in, f_dep) and torch.equal(onl_in, f_onl)):
-            run.fail(what, "inputs left unchanged", "an input was modified in place",
-                     why="the criterion reuses the features; compute on copies")
-        if not (math.isfinite(got) and abs(got - expected) <= tol):
-            why = "a zero row has no direction: its similarity is 0, or 1 against another zero row" \
-                if "zeros" in desc else ""
-            run.fail(what, round(expected, 6), got, why=why)
-        run.cases += 1
+        with run.case():
+            what = f"batch_similarity on {desc} (f_dep {tuple(f_dep.shape)}: {_short(f_dep)})"
+            expected = _ref_batch_similarity(f_dep, f_onl)
+            dep_in, onl_in = f_dep.clone(), f_onl.clone()
+            got = _as_float(run, what, run.call(batch_similarity, what, dep_in, onl_in))
+            if not (torch.equal(dep_in, f_dep) and torch.equal(onl_in, f_onl)):
+                run.fail(what, "inputs left unchanged", "an input was modified in place",
+                         why="the criterion reuses the features; compute on copies")
+            if not (math.isfinite(got) and abs(got - expected) <= tol):
+                why = "a zero row has no direction: its similarity is 0, or 1 against another zero row" \
+                    if "zeros" in desc else "a mean of cosines lies in [-1, 1]" if abs(got) > 1 + tol else ""
+                run.fail(what, round(expected, 6), got, why=why)
     run.passed()
 
 
+@_catalogued
 def check_feature_criterion(feature_switch, cases: int = 100, seed=None) -> None:
     """The feature criterion's test: `feature_switch(sim, sigma_f)` is True when sim <= sigma_f (inclusive)."""
     edge = [(0.97, 0.97), (0.5, 0.97), (0.98, 0.98), (0.9, 0.9), (1.0, 1.0), (0.0, 0.0), (-0.3, 0.5), (1.0, 0.97),
@@ -453,11 +626,11 @@ def check_feature_criterion(feature_switch, cases: int = 100, seed=None) -> None
         return "the paper's test is inclusive: sim(B) <= sigma_f switches" if case["sim"] == case["sigma_f"] else ""
 
     compare(feature_switch, reference, draw, edge_cases=[{"sim": a, "sigma_f": b} for a, b in edge], draws=cases,
-            mistakes=FEATURE_SWITCH_MISTAKES, name="feature_switch", label="feature criterion (feature_switch)",
+            name="feature_switch", label="feature criterion (feature_switch)",
             seed=seed, why=why)
 
 
-FEATURE_SWITCH_MISTAKES = {
+MISTAKES["check_feature_criterion"] = _answers("feature_switch", {
     "the test is inclusive: sim(B) <= sigma_f switches, so a strict < misses the exact ties":
         lambda sim, sigma_f: sim < sigma_f,
     "switch when the networks have drifted apart, at low similarity (sim <= sigma_f), not at high similarity":
@@ -470,12 +643,13 @@ FEATURE_SWITCH_MISTAKES = {
         lambda sim, sigma_f: 1.0 - sim <= sigma_f,
     "a negative similarity (features pointing apart) is below every sigma_f: do not take abs(sim)":
         lambda sim, sigma_f: abs(sim) <= sigma_f,
-}
+})
 
 
 # --- ex02: RSI (Sec. 5.2, Eq. 2) -----------------------------------------------------------------------
 
 
+@_catalogued
 def check_rsi(rsi, cases: int = 200, seed=None) -> None:
     """RSI (Eq. 2): `rsi(reward, cost, ref_reward, ref_cost, sigma=0.2)`, natural log, strict reward test.
 
@@ -510,8 +684,18 @@ def check_rsi(rsi, cases: int = 200, seed=None) -> None:
         sigma = None if rng.random() < 0.5 else float(rng.choice([0.0, 0.1, 0.2, 0.5, rng.uniform(0, 0.9)]))
         return case((reward, cost, ref_reward, ref_cost, sigma))
 
-    compare(rsi, _ref_rsi, draw, edge_cases=[case(e) for e in edge], draws=cases, mistakes=RSI_MISTAKES,
-            name="rsi", label="RSI (rsi)", seed=seed)
+    compare(rsi, _ref_rsi, draw, edge_cases=[case(e) for e in edge], draws=cases, invariants=[_rsi_values], name="rsi", label="RSI (rsi)", seed=seed)
+
+
+def _rsi_values(case, got) -> str:
+    """Invariant of Eq. 2: an indicator times ln(max(C^/C, 1)), so RSI is 0 or that log, never negative."""
+    top = math.log(max(case["ref_cost"] / case["cost"], 1.0))
+    if got < 0:
+        return "RSI is never negative: ln(max(C^/C, 1)) >= 0"
+    if math.isclose(got, 0.0, abs_tol=1e-9) or math.isclose(got, top, rel_tol=1e-7, abs_tol=1e-9):
+        return ""
+    return (f"Eq. 2 is an indicator times ln(max(C^/C, 1)), so RSI is 0 or {top:.6g} here (costs are counts of "
+            f"switches, C >= 1); yours is neither")
 
 
 def _rsi_with(*, log=math.log, strict=True, signed=True, floor=True, inverted=False, indicator=True,
@@ -527,7 +711,7 @@ def _rsi_with(*, log=math.log, strict=True, signed=True, floor=True, inverted=Fa
     return wrong
 
 
-RSI_MISTAKES = {
+MISTAKES["check_rsi"] = _answers("rsi", {
     "Eq. 2 uses the natural log: math.log, not math.log10 (ln 15152 = 9.63)": _rsi_with(log=math.log10),
     "the reward test is strict: R > (1 - sign(R^) sigma) R^, and a reward exactly at the threshold fails":
         _rsi_with(strict=False),
@@ -541,7 +725,7 @@ RSI_MISTAKES = {
     "the threshold is (1 - sign(R^) sigma) R^ (the reward may lose a fraction sigma), not sigma R^":
         _rsi_with(threshold=lambda r, s: s * r),
     "the paper's sigma_RSI is 0.2: keep it as the default": _rsi_with(default_sigma=0.1),
-}
+})
 
 
 # --- ex03: SimHash and the visitation criterion (Sec. 4.4, Alg. 2) -------------------------------------
@@ -551,37 +735,36 @@ def _check_phi(phi, run: _Run, cases: int) -> None:
     shapes = [(32, (184,)), (32, (4, 46)), (4, (3,)), (1, (5,)), (32, (4, 8, 8))]
     drawn = [(int(run.rng.integers(1, 33)), (int(run.rng.integers(1, 200)),)) for _ in range(cases)]
     for i, (k, shape) in enumerate(shapes + drawn):
-        reference = SimHash(int(np.prod(shape)), k, run.rng)  # draws A ~ N(0, 1), k x D, float32
-        if i == 0:
-            x = np.zeros(shape, dtype=np.float32)               # A g(0) = 0: every sign counts as +1
-        elif shape == (4, 8, 8):
-            x = run.rng.integers(0, 256, shape).astype(np.uint8)  # Atari-like frames
-        else:
-            x = run.rng.standard_normal(shape).astype(np.float32)
-        what = f"phi(A of shape {reference.A.shape}, x of shape {x.shape}{': ' + _short(x) if x.size <= 8 else ''})"
-        expected = reference.signs(x)
-        got = run.call(phi, what, reference.A.copy(), x.copy())
-        try:
-            got_arr = np.asarray(got.detach() if isinstance(got, torch.Tensor) else got, dtype=np.float64)
-        except (TypeError, ValueError):
-            got_arr = None
-        if got_arr is None or got_arr.shape != (k,):
-            run.fail(what, f"a vector of {k} signs", repr(got) if got_arr is None else _short(got_arr),
-                     why="phi(x) has one +1/-1 entry per row of A; flatten x first (g is the flatten function)")
-        if not np.array_equal(got_arr, expected):
-            why = "a zero projection counts as +1" if i == 0 else ""
-            run.fail(what, _short(expected, 64), _short(got_arr, 64), why=why)
-        run.cases += 1
+        with run.case():
+            reference = SimHash(int(np.prod(shape)), k, run.rng)  # draws A ~ N(0, 1), k x D, float32
+            if i == 0:
+                x = np.zeros(shape, dtype=np.float32)               # A g(0) = 0: every sign counts as +1
+            elif shape == (4, 8, 8):
+                x = run.rng.integers(0, 256, shape).astype(np.uint8)  # Atari-like frames
+            else:
+                x = run.rng.standard_normal(shape).astype(np.float32)
+            what = f"phi(A of shape {reference.A.shape}, x of shape {x.shape}{': ' + _short(x) if x.size <= 8 else ''})"
+            expected = reference.signs(x)
+            got = run.call(phi, what, reference.A.copy(), x.copy())
+            got_arr = _as_kind(got, np.ndarray)
+            if isinstance(got_arr, _Failed) or got_arr.shape != (k,):
+                run.fail(what, f"a vector of {k} signs", _short(got if isinstance(got_arr, _Failed) else got_arr),
+                         why="phi(x) has one +1/-1 entry per row of A; flatten x first (g is the flatten function)")
+            if not np.array_equal(got_arr, expected):
+                why = "a zero projection counts as +1" if i == 0 else \
+                    "phi(x) is a vector of signs: every entry is +1 or -1" if not np.isin(got_arr, (-1, 1)).all() else ""
+                run.fail(what, _short(expected, 64), _short(got_arr, 64) + _difference(expected, got_arr, 0, 0),
+                         why=why)
 
 
 def _check_trigger(is_switch_count, run: _Run) -> None:
     counts = list(range(0, 1100)) + [2 ** j + d for j in range(11, 61) for d in (-1, 0, 1)] + [3 * 2 ** 40]
-    compare(is_switch_count, lambda n: is_power_of(n, 2), [{"n": n} for n in counts], mistakes=TRIGGER_MISTAKES,
-            name="is_switch_count", label=run.label, seed=run.seed, replay_seed=run.replay_seed,
+    compare(is_switch_count, lambda n: is_power_of(n, 2), [{"n": n} for n in counts], name="is_switch_count",
+            label=run.label, seed=run.seed, replay_seed=run.replay_seed,
             why=lambda case: "0 has no visits and is not in {1, 2, 4, ...}" if case["n"] == 0 else "")
 
 
-TRIGGER_MISTAKES = {
+MISTAKES["check_visitation"] = _answers("is_switch_count", {
     "0 visits is not in {1, 2, 4, ...}: n & (n - 1) == 0 holds for n = 0 too, so test n >= 1 as well":
         lambda n: n & (n - 1) == 0,
     "math.log2 rounds: 2**50 + 1 has log2 exactly 50.0 in floating point; test the bits, n & (n - 1) == 0":
@@ -592,7 +775,7 @@ TRIGGER_MISTAKES = {
     "n is the count after this visit is added: test n itself, not n + 1": lambda n: (n + 1) & n == 0,
     "the doublings go on for the whole run (1, 2, 4, ..., 2**60): test the bit pattern, not a list":
         lambda n: n in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024),
-}
+})
 
 
 def _visit_streams(rng: np.random.Generator, cases: int):
@@ -614,18 +797,18 @@ def _visit_streams(rng: np.random.Generator, cases: int):
 
 def _check_counter(counter_class, run: _Run, cases: int) -> None:
     for desc, hash_dim, obs_dim, stream in _visit_streams(run.rng, cases):
-        reference = Visitation(hash_dim=hash_dim)
-        reference.bind(SimpleNamespace(action_kind="discrete", obs_dim=obs_dim, action_dim=1), run.rng)
-        student = run.call(counter_class, f"{_name(counter_class)}(A) for a stream with {desc}",
-                           reference.hash.A.copy())
-        for k, (where, obs, action) in enumerate(stream, start=1):
-            decision = reference.decide(StepInfo(k, 0, False, obs, action, 1))
-            what = (f"visit #{k} (obs = {where}, action = {action}) of a stream with {desc}; "
-                    f"n(phi(x), a) is now {int(decision.statistic)}")
-            got = _as_bool(run, what, run.call(student.visit, what, obs.copy(), action))
-            if got != decision.switch:
-                run.fail(what, decision.switch, got, why="count hashed pairs (phi(x), a), after incrementing")
-        run.cases += 1
+        with run.case():
+            reference = Visitation(hash_dim=hash_dim)
+            reference.bind(SimpleNamespace(action_kind="discrete", obs_dim=obs_dim, action_dim=1), run.rng)
+            student = run.call(counter_class, f"{_name(counter_class)}(A) for a stream with {desc}",
+                               reference.hash.A.copy())
+            for k, (where, obs, action) in enumerate(stream, start=1):
+                decision = reference.decide(StepInfo(k, 0, False, obs, action, 1))
+                what = (f"visit #{k} (obs = {where}, action = {action}) of a stream with {desc}; "
+                        f"n(phi(x), a) is now {int(decision.statistic)}")
+                got = _as_bool(run, what, run.call(student.visit, what, obs.copy(), action))
+                if got != decision.switch:
+                    run.fail(what, decision.switch, got, why="count hashed pairs (phi(x), a), after incrementing")
 
 
 @_catalogued
@@ -638,7 +821,7 @@ def check_visitation(phi=None, is_switch_count=None, counter=None, cases: int = 
         (phi(obs), action) and says whether that count just reached 1, 2, 4, 8, ... (discrete actions).
     """
     if phi is None and is_switch_count is None and counter is None:
-        raise TypeError("check_visitation needs phi=..., is_switch_count=... or counter=...")
+        raise _WrongCall("check_visitation needs phi=..., is_switch_count=... or counter=...")
     seq = np.random.SeedSequence(seed)  # `_catalogued` always passes one: each part's seed comes from it
     parts = [("SimHash phi", phi, lambda r: _check_phi(phi, r, cases)),
              ("visitation trigger (is_switch_count)", is_switch_count, lambda r: _check_trigger(is_switch_count, r)),
@@ -688,28 +871,29 @@ def check_info(info_class, cases: int = 20, seed=None) -> None:
     """
     run = _Run(f"info criterion ({_name(info_class)})", seed)
     for desc, dim, lam, stream in _psi_streams(run.rng, cases):
-        reference = Info(lam=lam)
-        reference.reset_matrices(dim)
-        student = run.call(info_class, f"{_name(info_class)}(dim={dim}, lam={lam})", dim, lam)
-        switches = 0
-        for k, (episode, h, psi) in enumerate(stream, start=1):
-            decision = reference.observe_psi(h, psi)
-            what = (f"observe(h={h}, psi={_short(psi, 9)}) at step {k} (episode {episode}, switches so far: "
+        with run.case():
+            reference = Info(lam=lam)
+            reference.reset_matrices(dim)
+            student = run.call(info_class, f"{_name(info_class)}(dim={dim}, lam={lam})", dim, lam)
+            switches = 0
+            for k, (episode, h, psi) in enumerate(stream, start=1):
+                decision = reference.observe_psi(h, psi)
+                what = lambda: (  # noqa: E731  (written out only for a failure, in this step: most steps pass)
+                    f"observe(h={h}, psi={_short(psi, 9)}) at step {k} (episode {episode}, switches so far: "
                     f"{switches}) of a stream with {desc}; lambda_min(Lambda_h) is now "
                     f"{reference.value[h]:.6g}, its reference {reference.reference[h]:.6g}")
-            got = _as_bool(run, what, run.call(student.observe, what, h, psi.copy()))
-            # lambda_min exactly at 2 x reference: for dim > 1 the eigen-solver's round-off may fall either
-            # side, so either answer is right there and the reference follows the student's choice; for
-            # dim = 1, lambda_min = lam + sum psi^2 is exact and a tie must switch (the test is >=).
-            v, ref = reference.value[h], reference.reference[h]
-            tie = dim > 1 and abs(v - 2 * ref) <= 1e-9 * max(1.0, abs(ref))
-            if got != decision.switch and not tie:
-                run.fail(what, decision.switch, got)
-            if got if tie else decision.switch:
-                reference.on_switch(k)
-                run.call(student.on_switch, f"on_switch() after step {k} of a stream with {desc}")
-                switches += 1
-        run.cases += 1
+                got = _as_bool(run, what, run.call(student.observe, what, h, psi.copy()))
+                # lambda_min exactly at 2 x reference: for dim > 1 the eigen-solver's round-off may fall either
+                # side, so either answer is right there and the reference follows the student's choice; for
+                # dim = 1, lambda_min = lam + sum psi^2 is exact and a tie must switch (the test is >=).
+                v, ref = reference.value[h], reference.reference[h]
+                tie = dim > 1 and abs(v - 2 * ref) <= 1e-9 * max(1.0, abs(ref))
+                if got != decision.switch and not tie:
+                    run.fail(what, decision.switch, got)
+                if got if tie else decision.switch:
+                    reference.on_switch(k)
+                    run.call(student.on_switch, f"on_switch() after step {k} of a stream with {desc}")
+                    switches += 1
     run.passed()
 
 
@@ -755,6 +939,21 @@ def _differences(net: nn.Module, snapshot: dict) -> list[str]:
     return [name for name, t in snapshot.items() if name not in now or not torch.equal(now[name], t)]
 
 
+def _first_entry(got: nn.Module, online: nn.Module, name: str) -> str:
+    """The first differing entry of one tensor of two networks, with both values."""
+    ours, theirs = got.state_dict().get(name), online.state_dict()[name]
+    if ours is None or ours.shape != theirs.shape:
+        return f" ({name}: {'missing' if ours is None else f'shape {tuple(ours.shape)}'}, online's {tuple(theirs.shape)})"
+    want, have = _numpy(theirs).astype(np.float64), _numpy(ours).astype(np.float64)
+    return _difference(want, have, 0, 0).replace("\n  first difference", f"; in {name}, the first")
+
+
+def _sgd_step(net: nn.Module, optimizer, x) -> None:
+    optimizer.zero_grad()
+    net(x).pow(2).mean().backward()
+    optimizer.step()
+
+
 def _shared(a: nn.Module, b: nn.Module) -> list[str]:
     """Names of a's parameters and buffers that live in the same memory as one of b's."""
     theirs = {t.untyped_storage().data_ptr() for t in b.state_dict().values() if t.numel()}
@@ -771,52 +970,53 @@ def check_silent_bug(deploy, cases: int = 6, seed=None) -> None:
     """
     run = _Run(f"deploy ({_name(deploy)})", seed)
     for desc, d_in, online, deployed in _tiny_nets(run.rng, cases):
-        x = torch.as_tensor(run.rng.standard_normal((16, d_in)), dtype=torch.float32)
-        optimizer = torch.optim.SGD(online.parameters(), lr=0.1)
-        for round_ in (1, 2):
-            what = f"deploy #{round_} for two {desc} networks"
-            online_before = _snapshot(online)
-            got = run.call(deploy, what, deployed, online)
-            if not isinstance(got, nn.Module):
-                run.fail(what, "the deployed network (an nn.Module)", got,
-                         why="return the network that acts from now on, normally `deployed` itself")
-            if got is online:
-                run.fail(what, "a network distinct from online", "online itself",
-                         why="deployed = online means the deployed policy follows every update of online")
-            if _differences(online, online_before):
-                run.fail(what, "online left unchanged", f"online changed in {_differences(online, online_before)}",
-                         why="deploy copies from online into deployed, not the other way round")
-            mismatched = _differences(got, _snapshot(online))
-            if mismatched:
-                buffers = {name for name, _ in got.named_buffers()}
-                run.fail(what, "deployed parameters and buffers equal to online's", f"they differ in {mismatched}",
-                         why="partial fix: the parameters are copied, but not the buffers (BatchNorm's running "
-                             "statistics are part of theta too)" if set(mismatched) <= buffers else
-                         "theta_dep <- theta_onl must copy every parameter and buffer")
-            with torch.no_grad():  # in eval mode, so that the forward pass moves no running statistics
-                got.eval(), online.eval()
-                same = torch.allclose(got(x), online(x))
-                got.train(), online.train()
-            if not same:
-                run.fail(what, "the deployed network to compute what online computes", "different outputs")
-            deployed, deployed_after = got, _snapshot(got)
+        with run.case():
+            x = torch.as_tensor(run.rng.standard_normal((16, d_in)), dtype=torch.float32)
+            optimizer = torch.optim.SGD(online.parameters(), lr=0.1)
+            for round_ in (1, 2):
+                what = f"deploy #{round_} for two {desc} networks"
+                online_before = _snapshot(online)
+                got = run.call(deploy, what, deployed, online)
+                if not isinstance(got, nn.Module):
+                    run.fail(what, "the deployed network (an nn.Module)", got,
+                             why="return the network that acts from now on, normally `deployed` itself")
+                if got is online:
+                    run.fail(what, "a network distinct from online", "online itself",
+                             why="deployed = online means the deployed policy follows every update of online")
+                if _differences(online, online_before):
+                    run.fail(what, "online left unchanged", f"online changed in {_differences(online, online_before)}",
+                             why="deploy copies from online into deployed, not the other way round")
+                mismatched = _differences(got, _snapshot(online))
+                if mismatched:
+                    buffers = {name for name, _ in got.named_buffers()}
+                    run.fail(what, "deployed parameters and buffers equal to online's",
+                             f"they differ in {mismatched}{_first_entry(got, online, mismatched[0])}",
+                             why="only buffers differ: BatchNorm's running statistics are part of theta too"
+                             if set(mismatched) <= buffers else
+                             "theta_dep <- theta_onl must copy every parameter and buffer")
+                with torch.no_grad():  # in eval mode, so that the forward pass moves no running statistics
+                    got.eval(), online.eval()
+                    ours = run.call(got, f"the deployed network's forward pass after {what}", x)
+                    same = isinstance(ours, torch.Tensor) and ours.shape == online(x).shape \
+                        and torch.allclose(ours, online(x))
+                    got.train(), online.train()
+                if not same:
+                    run.fail(what, "the deployed network to compute what online computes", "different outputs")
+                deployed, deployed_after = got, _snapshot(got)
 
-            # The online net keeps learning: one SGD step, in place, as any optimiser does.
-            optimizer.zero_grad()
-            online(x).pow(2).mean().backward()
-            optimizer.step()
-            what = f"an online update after deploy #{round_} for two {desc} networks"
-            changed = _differences(deployed, deployed_after)
-            if changed:
+                # The online net keeps learning: one SGD step, in place, as any optimiser does.
+                what = f"an online update after deploy #{round_} for two {desc} networks"
+                run.call(_sgd_step, what, online, optimizer, x)
+                changed = _differences(deployed, deployed_after)
+                if changed:
+                    shared = _shared(deployed, online)
+                    run.fail(what, "deployed unchanged until the next deploy", f"deployed changed in {changed}",
+                             why=("deployed and online share the same tensors " + str(shared)) if shared else
+                             "the deployed network must not follow the online updates")
                 shared = _shared(deployed, online)
-                run.fail(what, "deployed unchanged until the next deploy", f"deployed changed in {changed}",
-                         why=("deployed and online share the same tensors " + str(shared)) if shared else
-                         "the deployed network must not follow the online updates")
-            shared = _shared(deployed, online)
-            if shared:
-                run.fail(what, "deployed and online in separate memory", f"shared tensors {shared}",
-                         why="copy the values (e.g. tensor.copy_), do not rebind .data or reuse tensors")
-        run.cases += 1
+                if shared:
+                    run.fail(what, "deployed and online in separate memory", f"shared tensors {shared}",
+                             why="copy the values (e.g. tensor.copy_), do not rebind .data or reuse tensors")
     run.passed()
 
 
@@ -875,7 +1075,7 @@ def _counter(key=lambda A, obs, action: (_signs(A, obs).tobytes(), int(action)),
     return Counter
 
 
-MISTAKES["check_visitation"] = {
+MISTAKES["check_visitation"].update({
     "np.sign(0) is 0: a projection of exactly 0 counts as +1 (np.where(p >= 0, 1.0, -1.0))":
         {"phi": lambda A, x: np.sign(A @ np.ravel(x))},
     "a projection of exactly 0 counts as +1: test p >= 0, not p > 0":
@@ -901,10 +1101,11 @@ MISTAKES["check_visitation"] = {
         {"counter": _counter(key=lambda A, obs, action: _signs(A, np.append(np.ravel(obs), action)).tobytes())},
     "the counts are never reset: Alg. 2 counts every visit of the whole run":
         {"counter": _counter(reset=True)},
-}
+})
 
 
-def _info(strict=False, own_bucket_only=False, never=False, shared=False, zeros=False, largest=False):
+def _info(strict=False, own_bucket_only=False, never=False, shared=False, zeros=False, largest=False,
+          first_visit=False):
     """A wrong InfoSwitch for the catalogue: the doubling rule with one piece changed."""
     class InfoSwitch:
         def __init__(self, dim, lam=1.0):
@@ -917,7 +1118,8 @@ def _info(strict=False, own_bucket_only=False, never=False, shared=False, zeros=
 
         def observe(self, h, psi):
             h = 0 if shared else h
-            if h not in self.matrices:
+            new = h not in self.matrices
+            if new:
                 self.matrices[h] = (0.0 if zeros else self.lam) * np.eye(self.dim)
                 self.value[h] = self.reference[h] = self._stat(self.matrices[h])
             elif self.seen_at[h] < self.switches and not (never or own_bucket_only):
@@ -925,6 +1127,8 @@ def _info(strict=False, own_bucket_only=False, never=False, shared=False, zeros=
             self.seen_at[h] = self.switches
             self.matrices[h] += np.outer(psi, psi)
             self.value[h] = self._stat(self.matrices[h])
+            if new and first_visit:
+                self.reference[h] = self.value[h]
             fired = self.value[h] > 2 * self.reference[h] if strict else self.value[h] >= 2 * self.reference[h]
             if fired and own_bucket_only:
                 self.reference[h] = self.value[h]
@@ -948,6 +1152,8 @@ MISTAKES["check_info"] = {
         {"info_class": _info(zeros=True)},
     "the criterion tracks the smallest eigenvalue (the least explored direction), not the largest":
         {"info_class": _info(largest=True)},
+    "an h first visited since the previous switch had Lambda_h = lam I at that switch: its reference is lam, "
+    "not lambda_min after this first visit": {"info_class": _info(first_visit=True)},
 }
 
 
@@ -984,7 +1190,17 @@ def _rebind_loop_variable(deployed, online):
     return deployed
 
 
+def _params_only(deployed, online):
+    with torch.no_grad():
+        for d, o in zip(deployed.parameters(), online.parameters()):
+            d.copy_(o)
+    return deployed
+
+
+
 MISTAKES["check_silent_bug"] = {
+    "partial fix: the parameters are copied, but not the buffers (BatchNorm's running statistics are part "
+    "of theta too): copy the whole state_dict": {"deploy": _params_only},
     "returning online makes the deployed network the online one: it then follows every update":
         {"deploy": lambda deployed, online: online},
     "d.data = o.data rebinds the tensor, so the two networks share memory: copy the values, d.copy_(o)":
@@ -995,7 +1211,8 @@ MISTAKES["check_silent_bug"] = {
         {"deploy": _weights_only},
     "copy_ into a parameter needs torch.no_grad(): the copy is not part of any gradient":
         {"deploy": _copy_with_grad},
-    "assigning to the loop variable (d = o.clone()) changes nothing: copy into the tensor, d.copy_(o)":
+    "nothing reached deployed (assigning to a loop variable, d = o.clone(), changes nothing): copy into its "
+    "tensors, d.copy_(o)":
         {"deploy": _rebind_loop_variable},
 }
 
@@ -1006,11 +1223,12 @@ def _projection_cases(rng: np.random.Generator):
     atoms = int(rng.choice([5, 11, 51]))
     v_min, v_max = [(-10.0, 10.0), (-1.0, 3.0), (0.0, 5.0)][int(rng.integers(3))]
     batch = int(rng.integers(1, 33))
-    logits = torch.as_tensor(rng.normal(0, 2, (batch, atoms)), dtype=torch.float32)
+    logits = rng.normal(0, 2, (batch, atoms))
+    probs = np.exp(logits - logits.max(-1, keepdims=True))
     width = v_max - v_min
     returns = torch.as_tensor(rng.uniform(v_min - 0.5 * width, v_max + 0.5 * width, batch), dtype=torch.float32)
     discounts = torch.as_tensor(rng.choice([0.0, 0.99 ** 3, 0.99, float(rng.random())], batch), dtype=torch.float32)
-    return {"next_probs": logits.softmax(-1), "returns": returns, "discounts": discounts,
+    return {"next_probs": torch.as_tensor(probs / probs.sum(-1, keepdims=True), dtype=torch.float32), "returns": returns, "discounts": discounts,
             "support": torch.linspace(v_min, v_max, atoms)}
 
 
@@ -1031,6 +1249,7 @@ def _projection_edges():
     ]
 
 
+@_catalogued
 def check_c51_projection(project, cases: int = 50, seed=None) -> None:
     """`project(next_probs, returns, discounts, support)` -> (B, atoms): the target distribution of C51.
 
@@ -1040,12 +1259,24 @@ def check_c51_projection(project, cases: int = 50, seed=None) -> None:
     """
     from .agents.rainbow import project_distribution
     compare(project, project_distribution, _projection_cases, edge_cases=_projection_edges(), draws=cases,
-            mistakes=C51_MISTAKES, name="project", label="C51 projection (project)", seed=seed,
+            invariants=[_a_distribution_per_row], name="project", label="C51 projection (project)", seed=seed,
             rel_tol=1e-5, abs_tol=1e-6)
 
 
+def _a_distribution_per_row(case, got) -> str:
+    """Invariant of the projection: each row of the target is a distribution (mass 1, nothing negative)."""
+    sums, notes = got.sum(-1), []
+    row = int(np.argmax(np.abs(sums - 1)))
+    if abs(sums[row] - 1) > 1e-4:
+        notes.append(f"row {row} of your target sums to {sums[row]:.6g}: a projection moves probability, it never "
+                     f"loses or adds any (every row sums to 1)")
+    if got.min() < -1e-6:
+        notes.append(f"your target holds a negative probability ({got.min():.4g})")
+    return "; ".join(notes)
+
+
 def _c51_with(*, clamp=True, exact=True, swapped=False, discounted=True, scaled=True, accumulate=True,
-              nearest=False):
+              nearest=False, next_atom=None):
     """A wrong C51 projection for the catalogue: Alg. 1 of Bellemare et al. with one piece changed."""
     def wrong(next_probs, returns, discounts, support):
         atoms = support.numel()
@@ -1057,7 +1288,10 @@ def _c51_with(*, clamp=True, exact=True, swapped=False, discounted=True, scaled=
         b = (tz - v_min) / (dz if scaled else 1.0)
         b = b.clamp(0, atoms - 1) if clamp else b
         lower, upper = (b.round(), b.round()) if nearest else (b.floor(), b.ceil())
-        w_lower = (upper - b) + ((lower == upper).to(b.dtype) if exact else 0)
+        whole = exact
+        if next_atom:  # u = l + 1 (then l == u never happens inside the support, and no l == u term is written)
+            upper, whole = (lower + 1).clamp(max=atoms - 1) if next_atom == "clamped" else lower + 1, False
+        w_lower = (upper - b) + ((lower == upper).to(b.dtype) if whole else 0)
         w_upper = b - lower
         if swapped:
             w_lower, w_upper = w_upper + ((lower == upper).to(b.dtype) if exact else 0), upper - b
@@ -1073,7 +1307,7 @@ def _c51_with(*, clamp=True, exact=True, swapped=False, discounted=True, scaled=
     return wrong
 
 
-C51_MISTAKES = {
+MISTAKES["check_c51_projection"] = _answers("project", {
     "clamp T z = G + discount z to [v_min, v_max] first: atoms beyond the support belong on its end points":
         _c51_with(clamp=False),
     "when T z lands exactly on a support point, l == u and both weights (u - b, b - l) are 0: give that point "
@@ -1088,7 +1322,12 @@ C51_MISTAKES = {
     "overwrite it": _c51_with(accumulate=False),
     "split each atom's mass between its two neighbours in proportion to closeness, not all to the nearest one":
         _c51_with(nearest=True),
-}
+    "u = l + 1, clamped to N - 1, loses the mass at v_max: there b = N - 1, so l = u = N - 1 and both weights "
+    "(u - b, b - l) are 0; take u = ceil(b) and give l the whole mass when l == u":
+        _c51_with(next_atom="clamped"),
+    "u = l + 1 runs off the support at v_max (b = N - 1 gives u = N): take u = ceil(b) and give l the whole "
+    "mass when l == u": _c51_with(next_atom="unclamped"),
+})
 
 
 # --- ex07: the tanh-Gaussian log-probability of SAC (App. B's SAC; Haarnoja et al. 2018, App. C) --------
@@ -1103,6 +1342,7 @@ def _log_prob_cases(rng: np.random.Generator):
     return {k: torch.as_tensor(v, dtype=torch.float32) for k, v in (("u", u), ("mean", mean), ("log_std", log_std))}
 
 
+@_catalogued
 def check_tanh_log_prob(log_prob, cases: int = 50, seed=None) -> None:
     """`log_prob(u, mean, log_std)` -> (B,): log pi(tanh(u)) for u ~ N(mean, exp(log_std)^2), summed over dims.
 
@@ -1115,8 +1355,16 @@ def check_tanh_log_prob(log_prob, cases: int = 50, seed=None) -> None:
             {"u": torch.tensor([[12.0]]), "mean": torch.tensor([[11.0]]), "log_std": torch.tensor([[0.0]])}]
     compare(lambda u, mean, log_std: log_prob(u, mean, log_std),
             lambda u, mean, log_std: tanh_gaussian_log_prob(u, mean, log_std), _log_prob_cases, edge_cases=edge,
-            draws=cases, mistakes=LOG_PROB_MISTAKES, name="log_prob", label=f"tanh-Gaussian log pi ({_name(log_prob)})",
+            draws=cases, invariants=[_finite], name="log_prob", label=f"tanh-Gaussian log pi ({_name(log_prob)})",
             seed=seed, rel_tol=1e-4, abs_tol=1e-4)
+
+
+def _finite(case, got) -> str:
+    """Invariant of a log-density of a sampled action: a finite number."""
+    if np.isfinite(got).all():
+        return ""
+    index = tuple(int(i) for i in np.argwhere(~np.isfinite(got))[0])
+    return f"your value at index {index} is {got[index]}: the log-density of an action that was sampled is finite"
 
 
 def _log_prob_with(*, correction=-1.0, stable=True, eps=0.0, summed=True, std_for_log_std=False, constant=True,
@@ -1136,7 +1384,7 @@ def _log_prob_with(*, correction=-1.0, stable=True, eps=0.0, summed=True, std_fo
     return wrong
 
 
-LOG_PROB_MISTAKES = {
+MISTAKES["check_tanh_log_prob"] = _answers("log_prob", {
     "a = tanh(u) changes the density: subtract log(1 - tanh(u)^2) per dimension (the change of variables)":
         _log_prob_with(correction=0.0),
     "the change of variables subtracts log |da/du| = log(1 - tanh(u)^2); adding it has the wrong sign":
@@ -1152,7 +1400,7 @@ LOG_PROB_MISTAKES = {
     "the Gaussian log-density has the constant -0.5 log(2 pi) in each dimension": _log_prob_with(constant=False),
     "the Gaussian is over u, before the tanh: evaluate N(u; mean, sigma^2), then correct for the tanh":
         _log_prob_with(at_tanh=True),
-}
+})
 
 
 # --- ex08: KL of two diagonal Gaussians, the policy criterion's delta for SAC (Sec. 4.2; protocol §2) -----
@@ -1167,6 +1415,7 @@ def _kl_cases(rng: np.random.Generator):
             (("mean_p", mean_p), ("log_std_p", log_std_p), ("mean_q", mean_q), ("log_std_q", log_std_q))}
 
 
+@_catalogued
 def check_gaussian_kl(kl, cases: int = 50, seed=None) -> None:
     """`kl(mean_p, log_std_p, mean_q, log_std_q)` -> KL(N_p || N_q) per dimension, the shape of its inputs.
 
@@ -1178,8 +1427,16 @@ def check_gaussian_kl(kl, cases: int = 50, seed=None) -> None:
             {"mean_p": z, "log_std_p": torch.tensor([[0.5]]), "mean_q": z, "log_std_q": z},     # p wider than q
             {"mean_p": z, "log_std_p": z, "mean_q": z, "log_std_q": torch.tensor([[0.5]])}]     # q wider than p
     from .criteria.functional import gaussian_kl
-    compare(kl, gaussian_kl, _kl_cases, edge_cases=edge, draws=cases, mistakes=KL_MISTAKES, name="kl",
+    compare(kl, gaussian_kl, _kl_cases, edge_cases=edge, draws=cases, invariants=[_kl_not_negative], name="kl",
             label=f"KL of diagonal Gaussians ({_name(kl)})", seed=seed, rel_tol=1e-5, abs_tol=1e-5)
+
+
+def _kl_not_negative(case, got) -> str:
+    """Invariant of a KL divergence: it is >= 0 (0 where the two Gaussians are equal)."""
+    if not np.nanmin(got) < -1e-6:
+        return ""
+    index = tuple(int(i) for i in np.unravel_index(np.nanargmin(got), got.shape))
+    return f"your KL is negative at index {index} ({got[index]:.4g}): a KL divergence is never negative"
 
 
 def _kl_with(*, reverse=False, std_ratio=False, half=True, log_sign=1.0, mean_scaled=True, summed=False):
@@ -1194,7 +1451,7 @@ def _kl_with(*, reverse=False, std_ratio=False, half=True, log_sign=1.0, mean_sc
     return wrong
 
 
-KL_MISTAKES = {
+MISTAKES["check_gaussian_kl"] = _answers("kl", {
     "the KL is not symmetric: KL(p || q) has p's variance over q's (var_p / var_q), not the reverse":
         _kl_with(reverse=True),
     "the ratio uses variances, sigma^2 = exp(2 log_std), not standard deviations": _kl_with(std_ratio=True),
@@ -1203,7 +1460,7 @@ KL_MISTAKES = {
     "the mean difference counts in q's variance: (mean_p - mean_q)^2 / (2 sigma_q^2)": _kl_with(mean_scaled=False),
     "return the KL per dimension, the shape of the inputs: the policy criterion averages it itself":
         _kl_with(summed=True),
-}
+})
 
 
 # --- ex09: the truncation hunt (a time limit is not a terminal state; Sec. 5.1's episode caps) -------------
@@ -1223,14 +1480,14 @@ def _exact_values(P, rewards, terminal, gamma):
     return np.linalg.solve(np.eye(len(rewards)) - gamma * live, np.where(terminal, 0.0, rewards))
 
 
+@_catalogued
 def check_exact_values(exact_values, cases: int = 50, seed=None) -> None:
     """`exact_values(P, rewards, terminal, gamma)` -> V with V(s) = r(s) + gamma sum_s' P(s, s') V(s') and V = 0 at
     terminal states (the episode is over there): the measuring device of the truncation hunt."""
     P = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
     edge = [{"P": P, "rewards": np.array([1.0, 1.0, 1.0]), "terminal": np.array([False, False, True]), "gamma": 0.9},
             {"P": np.array([[1.0]]), "rewards": np.array([1.0]), "terminal": np.array([False]), "gamma": 0.5}]
-    compare(exact_values, _exact_values, _chain_cases, edge_cases=edge, draws=cases, mistakes=EXACT_VALUE_MISTAKES,
-            name="exact_values", label=f"exact values ({_name(exact_values)})", seed=seed, rel_tol=1e-6, abs_tol=1e-8)
+    compare(exact_values, _exact_values, _chain_cases, edge_cases=edge, draws=cases, name="exact_values", label=f"exact values ({_name(exact_values)})", seed=seed, rel_tol=1e-6, abs_tol=1e-8)
 
 
 def _sweeps(P, rewards, terminal, gamma, sweeps=10):
@@ -1241,7 +1498,7 @@ def _sweeps(P, rewards, terminal, gamma, sweeps=10):
     return v
 
 
-EXACT_VALUE_MISTAKES = {
+MISTAKES["check_exact_values"] = _answers("exact_values", {
     "a terminal state has value 0, the episode is over there: zero its row of P and its reward":
         lambda P, rewards, terminal, gamma: np.linalg.solve(np.eye(len(rewards)) - gamma * np.asarray(P), rewards),
     "P[s, s'] is the probability of going from s to s': V = r + gamma P V uses P itself, not P.T":
@@ -1255,7 +1512,7 @@ EXACT_VALUE_MISTAKES = {
     "V(s) starts with the reward of the step taken from s: r + gamma P V, not gamma P V alone":
         lambda P, rewards, terminal, gamma: _exact_values(P, rewards, terminal, gamma)
         - np.where(terminal, 0.0, rewards),
-}
+})
 
 
 def _td_cases(rng: np.random.Generator):
@@ -1275,11 +1532,12 @@ def _td_reference(rewards, next_states, final_states, terminated, truncated, val
     return np.asarray(rewards, float) + gamma * np.asarray(values)[final_states] * (1.0 - np.asarray(terminated, float))
 
 
+@_catalogued
 def check_td_targets(td_targets, cases: int = 50, seed=None) -> None:
     """`td_targets(rewards, next_states, final_states, terminated, truncated, values, gamma)` -> the one-step TD
     targets: bootstrap from the real last state of the transition (final_states, which differs from
     next_states after an auto-reset), everywhere except where the episode terminated."""
-    compare(td_targets, _td_reference, _td_cases, draws=cases, mistakes=TD_TARGET_MISTAKES, name="td_targets",
+    compare(td_targets, _td_reference, _td_cases, draws=cases, name="td_targets",
             label=f"TD targets ({_name(td_targets)})", seed=seed, rel_tol=1e-9, abs_tol=1e-9)
 
 
@@ -1297,7 +1555,7 @@ def _targets_with(*, stop=("terminated", "truncated"), source="final_states", ma
     return wrong
 
 
-TD_TARGET_MISTAKES = {
+MISTAKES["check_td_targets"] = _answers("td_targets", {
     "not fixed: a time limit is not a terminal state, so a truncated step still has a future; stop bootstrapping "
     "only where terminated": _targets_with(source="next_states"),
     "partial fix: you bootstrap at truncation, but from next_states, which after the auto-reset is the next "
@@ -1309,11 +1567,12 @@ TD_TARGET_MISTAKES = {
         _targets_with(stop=("terminated",), mask_reward=True),
     "the reward of this step is not discounted: r + gamma V(s'), not gamma (r + V(s'))":
         _targets_with(stop=("terminated",), discount_reward=True),
-}
+})
 
 
 # --- ex05's measurement: did the deployed network change? (Eq. 1 counts the steps at which pi_dep changed) --
 
+@_catalogued
 def check_change_detector(snapshot, changed, cases: int = 8, seed=None) -> None:
     """`snapshot(net)` records a network's whole state; `changed(before, net)` says whether net differs from it.
 
@@ -1334,18 +1593,16 @@ def check_change_detector(snapshot, changed, cases: int = 8, seed=None) -> None:
             steps.append(("a training-mode forward pass (it moves BatchNorm's running statistics only)", True,
                           lambda: net(torch.randn(16, d_in) * 3)))
         for what, expected, act in steps:
-            what = f"{what}, on a {desc} network"
-            before = run.call(snapshot, f"snapshot(net) before: {what}", net)
-            with torch.no_grad():
-                act()
-            got = _as_bool(run, what, run.call(changed, f"changed(before, net) after: {what}", before, net))
-            if got != expected:
-                run.fail(f"changed(before, net) after: {what}", expected, got)
-            run.cases += 1
+            with run.case():
+                what = f"{what}, on a {desc} network"
+                before = run.call(snapshot, f"snapshot(net) before: {what}", net)
+                with torch.no_grad():
+                    act()
+                got = _as_bool(run, what, run.call(changed, f"changed(before, net) after: {what}", before, net))
+                if got != expected:
+                    run.fail(f"changed(before, net) after: {what}", expected, got)
     run.passed()
 
-
-check_change_detector = _catalogued(check_change_detector)
 
 MISTAKES["check_change_detector"] = {
     "a snapshot must copy the values (clone): a reference sees every later in-place change too":
@@ -1368,16 +1625,6 @@ MISTAKES["check_change_detector"] = {
 }
 
 
-def _params_only(deployed, online):
-    with torch.no_grad():
-        for d, o in zip(deployed.parameters(), online.parameters()):
-            d.copy_(o)
-    return deployed
-
-
-MISTAKES["check_silent_bug"]["partial fix: the parameters are copied, but not the buffers (BatchNorm's running "
-                             "statistics are part of theta too): copy the whole state_dict"] = {"deploy": _params_only}
-
 
 # --- ex10: the frame-stack hunt (App. B: 4 stacked frames or states per observation) ------------------------
 
@@ -1394,20 +1641,21 @@ def _reference_stacks(frames, episode_starts, k):
     return np.stack([stacker.reset(f) if start else stacker.push(f) for f, start in zip(frames, episode_starts)])
 
 
+@_catalogued
 def check_frame_stacks(stack_frames, cases: int = 50, seed=None) -> None:
     """`stack_frames(frames, episode_starts, k)` -> (T, k, ...): the k newest frames up to each step, newest last,
     zeros before the episode's first frame, as the agent's `replay.FrameStack` builds them while it plays."""
     f = np.arange(1, 8, dtype=np.float32)[:, None]
     edge = [{"frames": f, "episode_starts": np.array([1, 0, 0, 1, 0, 0, 0], bool), "k": 4},
             {"frames": f[:3], "episode_starts": np.array([1, 1, 1], bool), "k": 2}]
-    compare(stack_frames, _reference_stacks, _stack_cases, edge_cases=edge, draws=cases, mistakes=STACK_MISTAKES,
-            name="stack_frames", label=f"frame stacks ({_name(stack_frames)})", seed=seed, rel_tol=0, abs_tol=0)
+    compare(stack_frames, _reference_stacks, _stack_cases, edge_cases=edge, draws=cases, name="stack_frames", label=f"frame stacks ({_name(stack_frames)})", seed=seed, rel_tol=0, abs_tol=0)
 
 
 def _stacks_with(*, cut="start", pad="zeros", newest_last=True):
     def wrong(frames, episode_starts, k):
         frames, starts = np.asarray(frames), np.asarray(episode_starts, bool).copy()
-        if cut == "late":
+        flagged = starts.copy()
+        if cut in ("late", "patched"):
             starts = np.concatenate([[True], starts[:-1]])
         elif cut == "early":
             starts = np.concatenate([starts[1:], [False]])
@@ -1428,15 +1676,20 @@ def _stacks_with(*, cut="start", pad="zeros", newest_last=True):
                     rows.append(frames[j])
                 else:
                     rows.append(frames[begin] if pad == "first" else np.zeros_like(frames[0]))
+            if cut == "patched" and flagged[t]:  # the cut left late, only the flagged step's own stack zeroed
+                rows = [np.zeros_like(frames[0])] * (k - 1) + [frames[t]]
             out.append(np.stack(rows if newest_last else rows[::-1]))
         return np.stack(out)
     return wrong
 
 
-STACK_MISTAKES = {
+MISTAKES["check_frame_stacks"] = _answers("stack_frames", {
     "not fixed: a stack must not reach back past its episode's first frame (nor, at the start of the buffer, "
     "wrap round to its end)": _stacks_with(cut="never"),
     "partial fix: every episode start cuts the stack, not only the first one at t = 0": _stacks_with(cut="first only"),
+    "partial fix: the stack at a start flag is right, but the cut itself is still one step late, so the "
+    "episode's second step loses its first frame; move the cut (begin = t) to the flagged step":
+        _stacks_with(cut="patched"),
     "cut one step late: at an episode's first step the stack still holds the previous episode's last frame; the "
     "start flag marks the new episode's first frame": _stacks_with(cut="late"),
     "cut one step early: the frame just before a start flag is still the previous episode's, and its stack is "
@@ -1444,7 +1697,7 @@ STACK_MISTAKES = {
     "before an episode's first frame there is nothing: pad with zeros (as FrameStack does), not with copies of "
     "the first frame": _stacks_with(pad="first"),
     "the newest frame goes last: stack[t][-1] is frames[t]": _stacks_with(newest_last=False),
-}
+})
 
 
 def _reference_leaks(stacked_ids):
@@ -1452,6 +1705,7 @@ def _reference_leaks(stacked_ids):
     return ((ids != 0) & (ids != ids[:, -1:])).any(axis=1)
 
 
+@_catalogued
 def check_leak_detector(leaky_rows, cases: int = 50, seed=None) -> None:
     """`leaky_rows(stacked_ids)` -> (T,) bool: rows of a (T, k) array of episode ids (0 = padding) that hold a frame
     of another episode than their newest one."""
@@ -1459,10 +1713,7 @@ def check_leak_detector(leaky_rows, cases: int = 50, seed=None) -> None:
         return {"stacked_ids": _leak_ids(rng)}
 
     edge = [{"stacked_ids": np.array([[0, 0, 0, 1], [0, 0, 1, 1], [1, 1, 1, 2], [1, 1, 2, 2], [0, 2, 2, 2]])}]
-    compare(lambda stacked_ids: np.asarray(leaky_rows(stacked_ids), dtype=float),
-            lambda stacked_ids: _reference_leaks(stacked_ids).astype(float), draw, edge_cases=edge, draws=cases,
-            mistakes={hint: (lambda fn: lambda stacked_ids: np.asarray(fn(stacked_ids), dtype=float))(fn)
-                      for hint, fn in LEAK_MISTAKES.items()},
+    compare(lambda stacked_ids: leaky_rows(stacked_ids), _reference_leaks, draw, edge_cases=edge, draws=cases,
             name="leaky_rows", label=f"leak detector ({_name(leaky_rows)})", seed=seed, rel_tol=0, abs_tol=0)
 
 
@@ -1475,11 +1726,12 @@ def _leak_ids(rng: np.random.Generator) -> np.ndarray:
     return _stacks_with(cut=cut)(ids, starts, k)[:, :, 0]
 
 
-LEAK_MISTAKES = {
+MISTAKES["check_leak_detector"] = _answers("leaky_rows", {
     "zeros are padding, not another episode: a row that starts with zeros and then holds only its own episode "
     "does not leak": lambda ids: (np.asarray(ids) != np.asarray(ids)[:, -1:]).any(axis=1),
     "a leak can hide in the middle of a row (after the padding): compare every frame with the newest, not only "
     "the oldest one": lambda ids: (np.asarray(ids)[:, 0] != 0) & (np.asarray(ids)[:, 0] != np.asarray(ids)[:, -1]),
     "a row leaks when it holds another episode than its newest frame's; comparing with the row before is "
     "something else": lambda ids: np.concatenate([[False], (np.asarray(ids)[1:, -1] != np.asarray(ids)[:-1, -1])]),
-}
+})
+

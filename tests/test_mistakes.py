@@ -8,47 +8,21 @@ import torch
 from lsrl_lab import checks
 
 SEEDS = (0, 1, 2)
-
-PURE = {  # check -> (catalogue, the parameter it takes)
-    checks.check_fix: (checks.FIX_MISTAKES, "should_switch"),
-    checks.check_feature_criterion: (checks.FEATURE_SWITCH_MISTAKES, "feature_switch"),
-    checks.check_rsi: (checks.RSI_MISTAKES, "rsi"),
-    checks.check_c51_projection: (checks.C51_MISTAKES, "project"),
-    checks.check_tanh_log_prob: (checks.LOG_PROB_MISTAKES, "log_prob"),
-    checks.check_gaussian_kl: (checks.KL_MISTAKES, "kl"),
-    checks.check_exact_values: (checks.EXACT_VALUE_MISTAKES, "exact_values"),
-    checks.check_td_targets: (checks.TD_TARGET_MISTAKES, "td_targets"),
-    checks.check_frame_stacks: (checks.STACK_MISTAKES, "stack_frames"),
-    checks.check_leak_detector: (checks.LEAK_MISTAKES, "leaky_rows"),
-}
-STATEFUL = {name: getattr(checks, name) for name in checks.MISTAKES}
+FEW = {"check_info": 5, "check_visitation": 5}  # random streams for the slow stateful checks (the smoke notebooks' own)
+CHECKS = {name: getattr(checks, name) for name in checks.MISTAKES}
+CASES = [(CHECKS[name], answer, hint) for name, catalogue in checks.MISTAKES.items()
+         for hint, answer in catalogue.items()]
+EXERCISES = {"ex01": ["check_fix", "check_feature_similarity", "check_feature_criterion"], "ex02": ["check_rsi"],
+             "ex03": ["check_visitation"], "ex04": ["check_info"],
+             "ex05": ["check_silent_bug", "check_change_detector"], "ex06": ["check_c51_projection"],
+             "ex07": ["check_tanh_log_prob"], "ex08": ["check_gaussian_kl"],
+             "ex09": ["check_exact_values", "check_td_targets"], "ex10": ["check_frame_stacks", "check_leak_detector"]}
 
 
-def _cases():
-    for check, (catalogue, param) in PURE.items():
-        for hint, wrong in catalogue.items():
-            yield check, {param: wrong}, hint
-    for hint, wrong in checks.TRIGGER_MISTAKES.items():
-        yield checks.check_visitation, {"is_switch_count": wrong}, hint
-    for name, catalogue in checks.MISTAKES.items():
-        for hint, answer in catalogue.items():
-            yield STATEFUL[name], answer, hint
-
-
-CASES = list(_cases())
-
-
-def test_every_exercise_has_at_least_six_catalogued_mistakes():
-    per_exercise = {"ex01": len(checks.FIX_MISTAKES) + len(checks.FEATURE_SWITCH_MISTAKES)
-                    + len(checks.MISTAKES["check_feature_similarity"]),
-                    "ex02": len(checks.RSI_MISTAKES),
-                    "ex03": len(checks.TRIGGER_MISTAKES) + len(checks.MISTAKES["check_visitation"]),
-                    "ex04": len(checks.MISTAKES["check_info"]),
-                    "ex05": len(checks.MISTAKES["check_silent_bug"]) + len(checks.MISTAKES["check_change_detector"]),
-                    "ex09": len(checks.EXACT_VALUE_MISTAKES) + len(checks.TD_TARGET_MISTAKES),
-                    "ex10": len(checks.STACK_MISTAKES) + len(checks.LEAK_MISTAKES),
-                    "ex06": len(checks.C51_MISTAKES), "ex07": len(checks.LOG_PROB_MISTAKES),
-                    "ex08": len(checks.KL_MISTAKES)}
+def test_every_check_has_a_catalogue_and_every_exercise_at_least_six_mistakes():
+    shipped = {name for name in checks.__all__ if name.startswith("check_")}
+    assert set(checks.MISTAKES) == shipped == {name for names in EXERCISES.values() for name in names}
+    per_exercise = {ex: sum(len(checks.MISTAKES[name]) for name in names) for ex, names in EXERCISES.items()}
     assert all(n >= 6 for n in per_exercise.values()), per_exercise
     hints = [hint for _, _, hint in CASES]
     assert len(hints) == len(set(hints)), "two mistakes share a hint"
@@ -57,11 +31,12 @@ def test_every_exercise_has_at_least_six_catalogued_mistakes():
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("check, answer, hint", CASES, ids=[h[:60] for _, _, h in CASES])
 def test_a_catalogued_mistake_fails_with_its_own_hint(check, answer, hint, seed):
+    cases = {"cases": FEW[check.__name__]} if check.__name__ in FEW else {}
     with pytest.raises(AssertionError) as failure:
-        check(**answer, seed=seed)
+        check(**answer, seed=seed, **cases)
     message = str(failure.value)
     assert f"known mistake: {hint}" in message, message
-    assert message.count("known mistake:") == 1
+    assert message.count("known mistake:") == 1 and "internal error" not in message
 
 
 def _similarity(f_dep, f_onl):
@@ -111,7 +86,7 @@ def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
     strict = checks.MISTAKES["check_info"][next(h for h in checks.MISTAKES["check_info"] if "inclusive" in h)]
     for seed in range(5):
         with pytest.raises(AssertionError, match="dim=1"):
-            checks.check_info(**strict, seed=seed)
+            checks.check_info(**strict, seed=seed, cases=3)
 
 
 def test_check_visitations_printed_seed_replays_the_same_case():
@@ -136,7 +111,30 @@ def test_compare_names_a_mistake_only_when_the_outputs_are_that_mistakes():
     with pytest.raises(AssertionError) as other:   # wrong, but like no catalogued mistake on every case
         checks.compare(lambda x: x * x if x > 0 else 0.0, reference, draw, mistakes=mistakes, seed=0)
     assert "known mistake" not in str(other.value) and "expected" in str(other.value)
+    with pytest.raises(AssertionError) as crash:   # crashing on every case is a crash, whatever else crashes alike
+        checks.compare(lambda y: y, reference, draw, mistakes={"renamed": lambda y: 2 * y}, seed=0)
+    assert "known mistake" not in str(crash.value) and "raised TypeError" in str(crash.value)
     checks.compare(lambda x: x ** 2, reference, draw, edge_cases=[{"x": 0.0}, {"x": -1.5}], seed=0)
+
+
+def test_compare_names_a_mistake_only_when_it_matches_on_every_seed():
+    """An answer equal to a catalogued mistake on every case of the failing seed, but not on the next seed's
+    cases, is told no mistake: one seed's draws are not enough to say which mistake was made."""
+    import numpy as np
+
+    def draw(rng):
+        return {"x": float(rng.integers(0, 1000))}
+
+    seen = [draw(rng)["x"] for rng in [np.random.default_rng(7)] for _ in range(5)]
+    later = [draw(rng)["x"] for rng in [np.random.default_rng(8)] for _ in range(5)]
+    odd = next(x for x in later if x not in seen)
+    doubles = {"doubles, not squares": lambda x: 2 * x}
+    with pytest.raises(AssertionError) as told:
+        checks.compare(lambda x: 2 * x, lambda x: x * x, draw, draws=5, mistakes=doubles, seed=7)
+    assert "known mistake: doubles, not squares" in str(told.value)
+    with pytest.raises(AssertionError) as untold:
+        checks.compare(lambda x: 2 * x if x != odd else -1.0, lambda x: x * x, draw, draws=5, mistakes=doubles, seed=7)
+    assert "known mistake" not in str(untold.value) and "expected" in str(untold.value)
 
 
 def test_compare_reports_a_stub_and_a_crash_as_before():
