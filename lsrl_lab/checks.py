@@ -327,11 +327,12 @@ def _known_mistake(check, arguments: dict, candidates: list, mine: list) -> str 
     and on MISTAKE_SEEDS - 1 more seeds. An answer that crashes on every case is only told its crash."""
     if all(item[0] == "value" and isinstance(item[1], _Failed) and item[1].raised for item in mine):
         return None
+    seed, fewer = int(arguments["seed"]), {}
+    if "cases" in arguments:  # the seeds after the first: a quarter of the random cases, at least 5
+        fewer = {"cases": min(arguments["cases"], max(5, arguments["cases"] // 4))}
     for extra in range(MISTAKE_SEEDS):
         if extra:
-            arguments = dict(arguments, seed=(int(arguments["seed"]) + 1) % 2 ** 32)
-            if "cases" in arguments:  # the seeds after the first: a quarter of the random cases, at least 5
-                arguments["cases"] = min(arguments["cases"], max(5, arguments["cases"] // 4))
+            arguments = dict(arguments, seed=(seed + extra) % 2 ** 32, **fewer)
             mine = _record(check, arguments)
             if mine is None:
                 return None
@@ -684,7 +685,8 @@ def check_rsi(rsi, cases: int = 200, seed=None) -> None:
         sigma = None if rng.random() < 0.5 else float(rng.choice([0.0, 0.1, 0.2, 0.5, rng.uniform(0, 0.9)]))
         return case((reward, cost, ref_reward, ref_cost, sigma))
 
-    compare(rsi, _ref_rsi, draw, edge_cases=[case(e) for e in edge], draws=cases, invariants=[_rsi_values], name="rsi", label="RSI (rsi)", seed=seed)
+    compare(rsi, _ref_rsi, draw, edge_cases=[case(e) for e in edge], draws=cases, invariants=[_rsi_values],
+            name="rsi", label="RSI (rsi)", seed=seed)
 
 
 def _rsi_values(case, got) -> str:
@@ -751,8 +753,9 @@ def _check_phi(phi, run: _Run, cases: int) -> None:
                 run.fail(what, f"a vector of {k} signs", _short(got if isinstance(got_arr, _Failed) else got_arr),
                          why="phi(x) has one +1/-1 entry per row of A; flatten x first (g is the flatten function)")
             if not np.array_equal(got_arr, expected):
+                signs = np.isin(got_arr, (-1, 1)).all()
                 why = "a zero projection counts as +1" if i == 0 else \
-                    "phi(x) is a vector of signs: every entry is +1 or -1" if not np.isin(got_arr, (-1, 1)).all() else ""
+                    "" if signs else "phi(x) is a vector of signs: every entry is +1 or -1"
                 run.fail(what, _short(expected, 64), _short(got_arr, 64) + _difference(expected, got_arr, 0, 0),
                          why=why)
 
@@ -943,7 +946,8 @@ def _first_entry(got: nn.Module, online: nn.Module, name: str) -> str:
     """The first differing entry of one tensor of two networks, with both values."""
     ours, theirs = got.state_dict().get(name), online.state_dict()[name]
     if ours is None or ours.shape != theirs.shape:
-        return f" ({name}: {'missing' if ours is None else f'shape {tuple(ours.shape)}'}, online's {tuple(theirs.shape)})"
+        mine = "missing" if ours is None else f"shape {tuple(ours.shape)}"
+        return f" ({name}: {mine}, online's {tuple(theirs.shape)})"
     want, have = _numpy(theirs).astype(np.float64), _numpy(ours).astype(np.float64)
     return _difference(want, have, 0, 0).replace("\n  first difference", f"; in {name}, the first")
 
@@ -1228,7 +1232,8 @@ def _projection_cases(rng: np.random.Generator):
     width = v_max - v_min
     returns = torch.as_tensor(rng.uniform(v_min - 0.5 * width, v_max + 0.5 * width, batch), dtype=torch.float32)
     discounts = torch.as_tensor(rng.choice([0.0, 0.99 ** 3, 0.99, float(rng.random())], batch), dtype=torch.float32)
-    return {"next_probs": torch.as_tensor(probs / probs.sum(-1, keepdims=True), dtype=torch.float32), "returns": returns, "discounts": discounts,
+    return {"next_probs": torch.as_tensor(probs / probs.sum(-1, keepdims=True), dtype=torch.float32),
+            "returns": returns, "discounts": discounts,
             "support": torch.linspace(v_min, v_max, atoms)}
 
 
@@ -1487,7 +1492,8 @@ def check_exact_values(exact_values, cases: int = 50, seed=None) -> None:
     P = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
     edge = [{"P": P, "rewards": np.array([1.0, 1.0, 1.0]), "terminal": np.array([False, False, True]), "gamma": 0.9},
             {"P": np.array([[1.0]]), "rewards": np.array([1.0]), "terminal": np.array([False]), "gamma": 0.5}]
-    compare(exact_values, _exact_values, _chain_cases, edge_cases=edge, draws=cases, name="exact_values", label=f"exact values ({_name(exact_values)})", seed=seed, rel_tol=1e-6, abs_tol=1e-8)
+    compare(exact_values, _exact_values, _chain_cases, edge_cases=edge, draws=cases, name="exact_values",
+            label=f"exact values ({_name(exact_values)})", seed=seed, rel_tol=1e-6, abs_tol=1e-8)
 
 
 def _sweeps(P, rewards, terminal, gamma, sweeps=10):
@@ -1648,7 +1654,8 @@ def check_frame_stacks(stack_frames, cases: int = 50, seed=None) -> None:
     f = np.arange(1, 8, dtype=np.float32)[:, None]
     edge = [{"frames": f, "episode_starts": np.array([1, 0, 0, 1, 0, 0, 0], bool), "k": 4},
             {"frames": f[:3], "episode_starts": np.array([1, 1, 1], bool), "k": 2}]
-    compare(stack_frames, _reference_stacks, _stack_cases, edge_cases=edge, draws=cases, name="stack_frames", label=f"frame stacks ({_name(stack_frames)})", seed=seed, rel_tol=0, abs_tol=0)
+    compare(stack_frames, _reference_stacks, _stack_cases, edge_cases=edge, draws=cases, name="stack_frames",
+            label=f"frame stacks ({_name(stack_frames)})", seed=seed, rel_tol=0, abs_tol=0)
 
 
 def _stacks_with(*, cut="start", pad="zeros", newest_last=True):

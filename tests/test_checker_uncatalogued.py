@@ -4,7 +4,6 @@ since it is none of them. Some mix two catalogued mistakes, some break the expec
 the first is the answer that once crashed `checks.compare` (issue 26: ex06 with u = (l + 1).clamp(max=N - 1),
 now catalogued, so it is tested in tests/test_mistakes.py and here only for its message's values)."""
 
-import copy
 import math
 
 import numpy as np
@@ -194,7 +193,8 @@ WRONG = {  # check -> [(what the answer gets wrong, {parameter: answer}, more ke
             -0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std).sum(-1)}, {"cases": 10}),
         ("the mean over dimensions", {"log_prob": lambda u, mean, log_std: tanh_gaussian_log_prob(
             u, mean, log_std) / u.shape[-1]}, {"cases": 10}),
-        ("returns a float", {"log_prob": lambda u, mean, log_std: float(tanh_gaussian_log_prob(u, mean, log_std).sum())},
+        ("returns a float", {"log_prob": lambda u, mean, log_std: float(
+            tanh_gaussian_log_prob(u, mean, log_std).sum())},
          {"cases": 10}),
     ],
     checks.check_gaussian_kl: [
