@@ -210,11 +210,13 @@ def _parser() -> argparse.ArgumentParser:
     pg.add_argument("folder", help="a run folder, or the --out folder of run, compare or benchmark")
 
     e = command("exercises", "instructors: new (scaffold an exercise), sync (the .ipynb twins), build (exercises/ "
-                "from solutions/), check (everything up to date, no marker slips)",
+                "and the solutions' twins from solutions/), check (everything up to date, no marker slips), release "
+                "(the student's tree, without solutions/)",
                 ["lsrl-lab exercises new ex06_c51_projection", "lsrl-lab exercises sync",
-                 "lsrl-lab exercises build", "lsrl-lab exercises check"])
-    e.add_argument("action", choices=["new", "sync", "build", "check"])
-    e.add_argument("name", nargs="?", help="new: the exercise's name, e.g. ex06_c51_projection")
+                 "lsrl-lab exercises build", "lsrl-lab exercises check", "lsrl-lab exercises release ../course-2025"])
+    e.add_argument("action", choices=["new", "sync", "build", "check", "release"])
+    e.add_argument("name", nargs="?", help="new: the exercise's name, e.g. ex06_c51_projection; release: the new "
+                   "folder to write the student's tree into")
     e.add_argument("--solutions", default="solutions", help="solutions folder (default: solutions)")
     e.add_argument("--exercises", default="exercises", help="exercises folder (default: exercises)")
     return p
@@ -388,11 +390,17 @@ def cmd_exercises(args) -> int:
             raise LsrlError("exercises new needs a name (e.g. lsrl-lab exercises new ex06_c51_projection)")
         py, nb = course.new(args.name, args.solutions)
         exercise = course.build(args.solutions, args.exercises)
-        print(f"wrote {py} and {nb} (edit the .py; then `lsrl-lab exercises sync` and `build`), and "
+        print(f"wrote {py} and {nb} (edit the .py; then `lsrl-lab exercises build`), and "
               f"{len(exercise)} exercise files in {args.exercises}/")
         return 0
+    if args.action == "release":
+        if not args.name:
+            raise LsrlError("exercises release needs a folder (e.g. lsrl-lab exercises release ../course-2025)")
+        written = course.release(args.name)
+        print(f"{len(written)} files of the student's tree in {args.name}/ (no solutions/, no instructors' notes)")
+        return 0
     if args.name:
-        raise LsrlError(f"exercises {args.action} takes no name (only `exercises new NAME` does)")
+        raise LsrlError(f"exercises {args.action} takes no name (only `exercises new NAME` and `release DIR` do)")
     if args.action == "sync":
         written = course.sync(args.solutions, "notebooks") if Path("notebooks").is_dir() else course.sync(args.solutions)
         print(f"{len(written)} notebook twin(s) rewritten" + "".join(f"\n  {p}" for p in written))
@@ -403,7 +411,7 @@ def cmd_exercises(args) -> int:
         return 0
     stale = course.check(args.solutions, args.exercises)
     if stale:
-        print("not up to date (run `lsrl-lab exercises sync`, then `build`):\n  " + "\n  ".join(map(str, stale)))
+        print("not up to date (run `lsrl-lab exercises build`):\n  " + "\n  ".join(map(str, stale)))
         return 1
     print(f"{args.exercises}/ and the notebooks of {args.solutions}/ are up to date")
     return 0

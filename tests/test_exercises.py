@@ -6,6 +6,7 @@ yet"; build/check must notice edits on either side. The solution notebooks also 
 """
 
 import json
+import os
 import runpy
 import shutil
 from pathlib import Path
@@ -189,7 +190,7 @@ def test_unbalanced_markers_raise_with_file_and_line(text, line, words):
 
 def test_build_writes_nothing_when_a_solution_is_broken(tmp_path):
     (tmp_path / "solutions").mkdir()
-    (tmp_path / "solutions" / "a_good.py").write_text("# %%\nx = 1\n")
+    (tmp_path / "solutions" / "a_good.py").write_text("# %%\n### BEGIN SOLUTION\nx = 1\n### END SOLUTION\n")
     (tmp_path / "solutions" / "b_bad.py").write_text("# %%\ndef f():\n    ### BEGIN SOLUTION\n    return 1\n")
     with pytest.raises(LsrlError, match=r"b_bad\.py:3"):
         course.build(tmp_path / "solutions", tmp_path / "exercises")
@@ -236,9 +237,8 @@ def test_editing_a_solution_and_rebuilding_updates_its_exercise(course_copy):
     solution.write_text(edited)
     stale = course.check(solutions, exercises)
     assert sorted(stale) == sorted([f"{exercises / 'ex02_rsi.py'} (stale)", f"{exercises / 'ex02_rsi.ipynb'} (stale)",
-                                    f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises sync`)"])
-    course.sync(solutions)
-    course.build(solutions, exercises)
+                                    f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises build`)"])
+    course.build(solutions, exercises)        # one command: the exercise and the solution's own twin
     assert course.check(solutions, exercises) == []
     assert "Exercise: start with the indicator" in (exercises / "ex02_rsi.py").read_text()
     assert "Exercise: start with the indicator" in (exercises / "ex02_rsi.ipynb").read_text()
@@ -304,13 +304,18 @@ def test_an_ordinary_comment_is_not_mistaken_for_a_marker():
     assert course.clear_solutions(text) == text
 
 
-def test_check_fails_on_a_stale_solution_notebook(course_copy):
+def test_check_fails_on_a_stale_solution_notebook_and_build_rewrites_it(course_copy):
     solutions, exercises = course_copy
     py = solutions / "ex02_rsi.py"
     py.write_text(py.read_text().replace("**Wall time:** about", "**Wall time:** roughly about"))
-    course.build(solutions, exercises)                    # exercises/ follows the .py ...
-    assert course.check(solutions, exercises) == [f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises sync`)"]
-    assert course.sync(solutions) == [solutions / "ex02_rsi.ipynb"]   # ... and sync fixes the twin
+    course.build(solutions, exercises)                    # the exercise and the solution's own twin
+    assert course.check(solutions, exercises) == []
+    old = (solutions / "ex02_rsi.ipynb").read_text()
+    (solutions / "ex02_rsi.ipynb").write_text(old.replace("roughly about", "about"))
+    os.utime(solutions / "ex02_rsi.ipynb", (1, 1))        # older than its .py: stale, not edited in Jupyter
+    assert course.check(solutions, exercises) == [
+        f"{solutions / 'ex02_rsi.ipynb'} (stale: run `lsrl-lab exercises build`)"]
+    assert course.sync(solutions) == [solutions / "ex02_rsi.ipynb"]   # sync fixes the twin, as build does
     assert course.check(solutions, exercises) == []
 
 
@@ -330,6 +335,8 @@ def test_sync_never_overwrites_a_notebook_edited_in_jupyter(course_copy):
     nb.write_text(json.dumps(edited))
     with pytest.raises(LsrlError, match="is newer than ex02_rsi.py and differs"):
         course.sync(solutions)
+    with pytest.raises(LsrlError, match="is newer than ex02_rsi.py and differs"):
+        course.build(solutions, _)
     assert json.loads(nb.read_text())["cells"][0]["source"] == "# edited in Jupyter"
 
 
@@ -352,3 +359,114 @@ def test_a_scaffolded_exercise_builds_checks_and_runs(course_copy, smoke, capsys
         course.new("ex06_last_tenth", solutions)
     with pytest.raises(LsrlError, match="lower-case letters"):
         course.new("Ex 7", solutions)
+
+
+# --- no leak path: each is an error that names the file and line ----------------------------------------
+
+
+@pytest.mark.parametrize("line", ["# ### BEGIN SOLUTION", "# ### END SOLUTION", "# BEGIN SOLUTION", "# ### HINT: x",
+                                  "# ## begin solution", "#     ### BEGIN SOLUTION", "# End solution"])
+def test_a_marker_in_a_markdown_cell_is_an_error(line):
+    text = f"# %%\nx = 1\n\n# %% [markdown]\n# The answer:\n{line}\n# 42\n"
+    with pytest.raises(LsrlError, match=r"ex\.py:6: .*(markdown cell|looks like a marker)"):
+        course.clear_solutions(text, source="ex.py")
+
+
+@pytest.mark.parametrize("tags", ['["solution_only"]', '["Solution-only"]', '["solutions-only"]', '["solution only"]',
+                                  '["solutiononly"]', '["soluton-only"]', "['SOLUTION-ONLY']",
+                                  '["parameters", "solution_only"]'])
+def test_a_tag_close_to_solution_only_is_an_error(tags):
+    text = f"# %%\nx = 1\n\n# %% [markdown] tags={tags}\n# The answer is 42\n"
+    with pytest.raises(LsrlError, match=r"ex\.py:4: .*close to the tag 'solution-only'"):
+        course.clear_solutions(text, source="ex.py")
+
+
+def test_solution_only_outside_a_tags_list_is_an_error_and_the_exact_tag_drops_the_cell():
+    with pytest.raises(LsrlError, match=r"ex\.py:1: 'solution-only' is close"):
+        course.clear_solutions("# %% solution-only\nprint(42)\n", source="ex.py")
+    for quoted in ('"solution-only"', "'solution-only'"):
+        text = (f"# %%\n### BEGIN SOLUTION\nx = 1\n### END SOLUTION\n\n"
+                f"# %% [markdown] tags=[{quoted}]\n# 42 is the answer\n")
+        assert "42" not in course.student_text(text)
+
+
+def test_a_solution_without_a_region_is_an_error_and_nothing_is_written(tmp_path):
+    (tmp_path / "solutions").mkdir()
+    (tmp_path / "solutions" / "whole.py").write_text('# %% [markdown]\n# Try this\n\n# %%\nanswer = 42\n')
+    with pytest.raises(LsrlError, match=r"whole\.py:1: no solution region"):
+        course.build(tmp_path / "solutions", tmp_path / "exercises")
+    with pytest.raises(LsrlError, match=r"whole\.py:1: no solution region"):
+        course.check(tmp_path / "solutions", tmp_path / "exercises")
+    assert not (tmp_path / "exercises").exists()
+
+
+def test_a_marker_left_in_an_exercise_notebook_is_found_in_any_cell(course_copy):
+    solutions, exercises = course_copy
+    nb_path = exercises / "ex02_rsi.ipynb"
+    nb = json.loads(nb_path.read_text())
+    nb["cells"][1]["source"] = ["Worked answer\n", "### BEGIN SOLUTION\n", "42\n", "### END SOLUTION\n"]
+    nb_path.write_text(json.dumps(nb))
+    problems = course.check(solutions, exercises)
+    assert f"{nb_path}:cell 1, line 2 (a solution marker left in an exercise: rebuild it)" in problems
+    assert f"{nb_path}:cell 1, line 4 (a solution marker left in an exercise: rebuild it)" in problems
+
+
+# --- release: the student's tree ----------------------------------------------------------------------------
+
+
+@pytest.fixture
+def small_course(tmp_path):
+    """A course root with every kind of file a release copies or leaves out (the real solutions and exercises)."""
+    root = tmp_path / "course"
+    shutil.copytree(ROOT / "solutions", root / "solutions")
+    course.build(root / "solutions", root / "exercises")
+    (root / "lsrl_lab" / "__pycache__").mkdir(parents=True)
+    (root / "lsrl_lab" / "__init__.py").write_text("")
+    (root / "lsrl_lab" / "__pycache__" / "x.pyc").write_bytes(b"0")
+    (root / "notebooks").mkdir()
+    lesson = ('# %% [markdown]\n# # Lesson\n# **Try this.** What is 6 x 7?\n\n'
+              '# %% [markdown] tags=["solution-only"]\n# *Worked answer:* 42.\n\n# %%\nprint(1)\n')
+    (root / "notebooks" / "01_lesson.py").write_text(lesson)
+    (root / "notebooks" / "01_lesson.ipynb").write_text(course.notebook_text(lesson))
+    (root / "docs").mkdir()
+    (root / "docs" / "protocol.md").write_text("# Protocol\n")
+    (root / "docs" / "instructors.md").write_text("# Rubric: the answer is 42\n")
+    (root / "results" / "gymic" / "run" / ".checkpoints").mkdir(parents=True)
+    (root / "results" / "gymic" / "run" / "summary.json").write_text("{}")
+    (root / "results" / "gymic" / "run" / ".checkpoints" / "big.pt").write_bytes(b"0" * 100)
+    (root / "README.md").write_text("# Course\n")
+    return root
+
+
+def test_release_writes_the_students_tree_without_solutions(small_course, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(small_course)
+    assert main(["exercises", "release", str(tmp_path / "student")]) == 0
+    assert "files of the student's tree" in capsys.readouterr().out
+    student = tmp_path / "student"
+    files = {p.relative_to(student).as_posix() for p in student.rglob("*") if p.is_file()}
+    assert {"README.md", "lsrl_lab/__init__.py", "docs/protocol.md", "results/gymic/run/summary.json",
+            "notebooks/01_lesson.py", "notebooks/01_lesson.ipynb"} <= files
+    assert {f"exercises/{name}.{ext}" for name in NAMES for ext in ("py", "ipynb")} <= files
+    assert not any(f.startswith(("solutions/", "docs/instructors.md")) or "__pycache__" in f or ".checkpoints" in f
+                   for f in files), files
+    for name in NAMES:                           # the exercises as built, byte for byte
+        built = (small_course / "exercises" / f"{name}.py").read_bytes()
+        assert (student / "exercises" / f"{name}.py").read_bytes() == built
+    for lesson in ("01_lesson.py", "01_lesson.ipynb"):     # the lessons' worked answers stay behind
+        text = (student / "notebooks" / lesson).read_text()
+        assert "What is 6 x 7" in text and "42" not in text
+    assert course.check(small_course / "solutions", student / "exercises") == []
+
+
+def test_release_refuses_a_stale_course_a_full_folder_and_a_folder_inside_what_it_copies(small_course, tmp_path):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "mine.txt").write_text("mine")
+    with pytest.raises(LsrlError, match="is not an empty folder"):
+        course.release(tmp_path / "full", small_course)
+    with pytest.raises(LsrlError, match="inside the course's docs/"):
+        course.release(small_course / "docs" / "release", small_course)
+    py = small_course / "exercises" / "ex02_rsi.py"
+    py.write_text(py.read_text() + "\n# a hand edit\n")
+    with pytest.raises(LsrlError, match=r"not released: .*ex02_rsi\.py \(stale\).*exercises build"):
+        course.release(tmp_path / "student", small_course)
+    assert not (tmp_path / "student").exists()
