@@ -956,8 +956,9 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
 #   results folder each take a slice (a Slurm array job without Ray: job K runs shard K/N). `--envs Pong,Breakout` restricts it to some games, `--criteria`
 #   and `--seeds` to some criteria and seeds, and `--dry-run` lists the runs still to do.
 # * When every run of the benchmark is in the folder, it prints the domain's RSI row (Table 1, with
-#   the mean and median human-normalised score per criterion), writes it to `rsi_table.txt`, and draws
-#   `fig3_atari_mean.png` (Fig. 3) and `grid_atari.png` (the per-game panels of Fig. 4, all 56 games).
+#   the mean and median human-normalised score per criterion), writes it to `rsi_table.txt`, and runs
+#   `lsrl-lab report` on the folder: every table and figure in `report/`, among them `fig3_atari.png`
+#   (Fig. 3) and `fig4_atari.png` (the per-game panels of Fig. 4, all 56 games).
 #
 # For one game, `lsrl-lab benchmark --domain atari --envs Pong ...` is the resumable form of
 # `lsrl-lab compare --env atari:Pong --criteria none,fix,policy,feature,visitation,info --seeds 0 1 2
@@ -1119,7 +1120,7 @@ print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loa
 #    `lsrl-lab benchmark --domain atari --preset smoke --envs Pong,Breakout --seeds 0 --jobs 2
 #    --out runs/atari-smoke` (12 runs; measured here one at a time: about 13 s per Pong run, 110 s per
 #    Breakout run). Interrupt it half-way with Ctrl-C and run it again: which runs does it skip? Open
-#    its `fig3_atari_mean.png`, `grid_atari.png` and `rsi_table.txt`, and compare them with section
+#    its `report/fig3_atari.png`, `report/fig4_atari.png` and `rsi_table.txt`, and compare them with section
 #    5.4's calls on `lsrl_lab.runs.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
 #    run takes 8 times as long as a Pong one (hint: section 1.6, and what an untrained greedy policy
 #    does in the evaluation env after its first life loss).
