@@ -374,14 +374,14 @@ def plan_benchmark(domain: str, *, envs: Sequence[str] | None = None, criteria: 
 def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bool = True,
               executor: str = "local", ray_address: str | None = None, gpus_per_run: float | None = None,
               device: str = "auto", checkpoint_dir: str | os.PathLike | None = None, threads: int = 1,
-              **plan_args) -> BenchmarkReport:
-    """Run (or resume) this shard of a domain's benchmark; once every run is in, Table 1's row and figures.
+              figures: bool = True, **plan_args) -> BenchmarkReport:
+    """Run (or resume) this shard of a domain's benchmark; once every run is in, `reporting.report` on the
+    folder: every table and figure in out/report/ (`figures=False`: tables only), Table 1's row also in
+    out/rsi_table.txt.
 
-    `plan_args` are those of `plan_benchmark`; `executor` .. `checkpoint_dir` those of `compare`. The row is written to out/rsi_table.txt; the figures
-    (Atari: Fig. 3 and the Fig. 4 grid; MuJoCo: the Fig. 5 grid) beside it.
+    `plan_args` are those of `plan_benchmark`; `executor` .. `checkpoint_dir` those of `compare`.
     """
-    from . import plots
-    from .results import format_domain_table, summarize_domain
+    from .results import format_domain_table
 
     plan = plan_benchmark(domain, **plan_args)
     report = BenchmarkReport(plan)
@@ -401,12 +401,10 @@ def benchmark(domain: str, *, jobs: int = 2, dry_run: bool = False, progress: bo
         report.note = (f"Table 1 needs the None runs (RSI's reference), which this command did not include: "
                        f"`lsrl-lab report {plan.out}` tabulates every run there, or add none to --criteria")
         return report
-    report.rows = summarize_domain(report.results)
+    from .reporting import report as write_report
+    written = write_report(plan.out, figures=figures)  # the one end of every batch: report's tables and figures
+    report.rows = written.domains[domain].rows
     report.table = format_domain_table(report.rows)
     (plan.out / "rsi_table.txt").write_text(report.table + "\n")
-    if domain == "atari":
-        report.figures.append(plan.out / "fig3_atari_mean.png")
-        plots.plot_atari_summary(report.results, report.figures[-1])
-    report.figures.append(plan.out / f"grid_{domain}.png")
-    plots.plot_grid(report.results, path=report.figures[-1], ncols=8 if domain == "atari" else 3)
+    report.figures = [f for f in written.domains[domain].files if f.suffix == ".png"]
     return report

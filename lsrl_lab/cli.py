@@ -340,7 +340,7 @@ def cmd_benchmark(args) -> int:
         print(f"{len(report.results)} runs are finished in {plan.out}. {report.note}")
     else:
         print(report.table)
-        print(f"figures and table in {plan.out}")
+        print(f"Table 1's row in {plan.out / 'rsi_table.txt'}; every table and figure in {plan.out / 'report'}")
     return _report_failures(report.failures, plan.out)
 
 

@@ -12,6 +12,7 @@ checkpoint, so the file never holds a step twice. Beyond the paper; docs/checkpo
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -86,6 +87,8 @@ class MetricsLog:
 
     def clear(self) -> None:
         shutil.rmtree(self.path.parent, ignore_errors=True)
+        with contextlib.suppress(OSError):  # .live/ itself goes with its last run
+            self.path.parent.parent.rmdir()
 
 
 def _fmt(value) -> str:

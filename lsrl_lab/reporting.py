@@ -230,11 +230,13 @@ def _figures(domain: str, runs: list[RunResult], spans: list[dict], out: Path) -
     short = budget_of(runs, short=True)
     import matplotlib.pyplot as plt
 
-    files = [out / name for name in FIGURES[domain]] + [out / f"intervals_{domain}.png"]
+    files = [out / name for name in FIGURES.get(domain, (f"grid_{domain}.png",))] + [out / f"intervals_{domain}.png"]
     if domain == "gymic":
         drawn = [plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")]
     elif domain == "mujoco":
         drawn = [plots.plot_grid(runs, path=files[0], ncols=3, title=f"Fig. 5, MuJoCo ({short})")]
+    elif domain != "atari":  # a domain the paper does not have: its reward and cost curves per task
+        drawn = [plots.plot_grid(runs, path=files[0], ncols=3, title=f"{domain} ({short})")]
     else:
         drawn = [plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})"),
                  plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")]
@@ -267,6 +269,11 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
     for r in runs:
         by_domain.setdefault(domain_of(r.config.env), []).append(r)
     for domain, rs in by_domain.items():  # refuse before writing anything
+        budgets = sorted({(r.config.preset, r.config.total_steps) for r in rs})
+        if len(budgets) > 1:
+            raise LsrlError(f"the {domain} runs have {len(budgets)} budgets ("
+                            + ", ".join(f"{p} {k:,} steps" for p, k in budgets) + "): a table averages runs of "
+                            f"one budget, so give report the folders of one (keep each budget in a folder of its own)")
         for env, env_runs in group_by_env(rs).items():
             if not any(r.config.criterion == "none" for r in env_runs):
                 raise LsrlError(f"{env}: no 'none' runs, which every RSI needs as its reference "
@@ -274,10 +281,8 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
     out = Path(out) if out is not None else (Path(folders[0]) / "report" if len(folders) == 1 else Path("report"))
     out.mkdir(parents=True, exist_ok=True)
     domains, text = {}, []
-    for domain in ("gymic", "atari", "mujoco"):
-        rs = by_domain.get(domain)
-        if not rs:
-            continue
+    for domain in sorted(by_domain, key=lambda d: (list(FIGURES).index(d) if d in FIGURES else len(FIGURES), d)):
+        rs = by_domain[domain]
         budget = budget_of(rs)
         averaged, left_out = _table1_runs(rs)
         rows, table1 = _table1(averaged, score if domain == "atari" else "raw")

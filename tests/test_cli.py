@@ -73,7 +73,8 @@ def test_benchmark_runs_a_domain_resumes_and_summarises(tmp_path, capsys, monkey
     # None is its own reference: cost ratio 1 and RSI 0, averaged over the 2 tasks; with C-hat = K minus
     # warm-up = 500 env steps, SAC's None (one switch per 50 env steps: 10) scores ln(500 / 10) = 3.91
     assert table.splitlines()[2].split()[1:] == ["2", "1.0000", "0.00", "3.91"]
-    assert (out / "grid_mujoco.png").stat().st_size > 10_000
+    assert (out / "report" / "fig5_mujoco.png").stat().st_size > 10_000  # report's figures: the one end of a batch
+    assert (out / "report" / "mujoco_table1.md").is_file() and not (out / "grid_mujoco.png").exists()
     assert main(argv + ["--dry-run"]) == 0 and "of which 0 still to run" in capsys.readouterr().out
     # a subset of the criteria without None (run on its own, e.g. one per core): no table, no error
     assert main([a if a != "none,fix" else "fix" for a in argv]) == 0
