@@ -115,7 +115,7 @@ def test_every_subcommand_help_has_examples_and_the_set_names(capsys):
         text = capsys.readouterr().out
         assert f"examples:\n  lsrl-lab {command} " in text, command
         if command in ("run", "compare", "benchmark"):
-            assert "{paper,quick,smoke}" in text
+            assert "{paper,learn,quick,smoke}" in text
             assert "criterion feature: batch_size recent" in text and "agent, mujoco (SAC): lr alpha" in text
 
 
