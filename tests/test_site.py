@@ -22,7 +22,7 @@ import build_site  # noqa: E402
 
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
 EXERCISES = sorted(p.stem for p in (ROOT / "exercises").glob("*.ipynb"))
-DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md"))
+DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md") if p.stem != "instructors")   # not for students
 REPORTS = sorted((ROOT / "results").glob("*/report"))
 IMG = re.compile(r'<img[^>]*\ssrc="([^"]+)"')
 
@@ -74,6 +74,7 @@ def test_every_exercise_and_docs_page_is_a_page_and_no_solution_is(site):
     leaked = sorted(p.relative_to(site).as_posix() for p in site.rglob("*") if p.is_file() and p.suffix in
                     (".py", ".ipynb") and p.read_bytes() in solutions)
     assert not (site / "solutions").exists() and not leaked, f"solutions reached the site: {leaked}"
+    assert not (site / "docs" / "instructors.html").exists(), "docs/instructors.md is for instructors, not the site"
 
 
 def test_the_shipped_results_page_holds_every_report_figure_and_table(site):
