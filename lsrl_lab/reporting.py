@@ -148,7 +148,7 @@ def _fluctuation(runs: list[RunResult]) -> list[list]:
     """Per task and criterion: the seed mean of each run's mean |R_{k+1} - R_k| (metrics.fluctuation;
     protocol §5), its spread, and its ratio to None's on the same task; runs with a single evaluation
     have no change to measure and are left out (a criterion with no other run shows "-")."""
-    table = [["task", "criterion", "seeds", "evaluations", "mean |change| between evaluations", "vs None"]]
+    table = [["task", "criterion", "seeds", "evaluations", "mean absolute change between evaluations", "vs None"]]
     names = _ordered({row_of(r) for r in runs})
     for env, env_runs in group_by_env(runs).items():
         per = {n: np.array([metrics.fluctuation(r.eval_curve[:, 1]) for r in env_runs  # >= 2 evaluations
@@ -273,7 +273,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         if len(budgets) > 1:
             raise LsrlError(f"the {domain} runs have {len(budgets)} budgets ("
                             + ", ".join(f"{p} {k:,} steps" for p, k in budgets) + "): a table averages runs of "
-                            f"one budget, so give report the folders of one (keep each budget in a folder of its own)")
+                            "one budget, so give report the folders of one (keep each budget in a folder of its own)")
         for env, env_runs in group_by_env(rs).items():
             if not any(r.config.criterion == "none" for r in env_runs):
                 raise LsrlError(f"{env}: no 'none' runs, which every RSI needs as its reference "

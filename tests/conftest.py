@@ -5,6 +5,9 @@ for each criterion, the check that a run's switch log follows that criterion's r
 `assert_same_run` compares two runs bit for bit.
 """
 
+import os
+import shutil
+
 import numpy as np
 import pytest
 import torch
@@ -136,3 +139,18 @@ def rule_info(r, updates):
 
 SWITCH_RULES = {"none": rule_none, "fix": rule_fix, "policy": rule_policy, "feature": rule_feature,
                 "visitation": rule_visitation, "info": rule_info}
+
+
+# --- the browser tests (test_browser, test_site) ---------------------------------------------------
+
+def require_chromium() -> tuple[str, str]:
+    """Debian's chromium and chromedriver. Missing: under CI (CI set, as .ci/run sets it) the test fails,
+    never skips; on a user's machine it is skipped with the line that installs them."""
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    if not (chromium and driver):
+        missing = " and ".join(n for n, p in (("chromium", chromium), ("chromium-driver", driver)) if p is None)
+        message = f"{missing} not found: apt-get install -y chromium chromium-driver (.ci/run does this)"
+        if os.environ.get("CI"):
+            pytest.fail(message, pytrace=False)
+        pytest.skip(message)
+    return chromium, driver

@@ -26,6 +26,7 @@ import uuid
 from pathlib import Path
 
 import pytest
+from conftest import require_chromium
 
 ROOT = Path(__file__).resolve().parents[1]
 LESSON = "02_gymic.ipynb"                 # the lightest lesson that shows the threshold explorer
@@ -42,11 +43,9 @@ for x in [v for v in Out.values() if isinstance(v, ThresholdExplorer)]:
 
 
 def _require_browser():
-    """The test needs a browser; where there is none, it fails saying how to get one (never skips)."""
-    missing = [name for name, path in (("chromium", CHROMIUM), ("chromium-driver", CHROMEDRIVER)) if path is None]
-    if missing:
-        pytest.fail(f"{' and '.join(missing)} not found: apt-get install -y chromium chromium-driver "
-                    f"(.ci/run does this)", pytrace=False)
+    """The test needs a browser: without one it fails under CI (never skips there) and is skipped elsewhere
+    with the line that installs it (conftest.require_chromium)."""
+    require_chromium()
     missing = [module for module in ("selenium", "jupyterlab") if importlib.util.find_spec(module) is None]
     if missing:
         pytest.fail(f"{' and '.join(missing)} missing: pip install -e \".[dev]\"", pytrace=False)

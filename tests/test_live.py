@@ -12,7 +12,7 @@ import lsrl_lab
 from lsrl_lab import live
 from lsrl_lab.cli import main
 from lsrl_lab.errors import LsrlError
-from lsrl_lab.runs import load_run, train
+from lsrl_lab.runs import train
 
 
 class _Peek:

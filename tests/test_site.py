@@ -9,12 +9,12 @@ Needs the site extra (in dev) and Debian's chromium and chromium-driver (.ci/run
 import json
 import os
 import re
-import shutil
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from conftest import require_chromium
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
@@ -108,9 +108,7 @@ def test_a_lesson_figure_renders_in_chromium(site, tmp_path):
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
-    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
-    if not (chromium and driver_path):
-        pytest.fail("chromium and chromium-driver not found: apt-get install -y chromium chromium-driver", pytrace=False)
+    chromium, driver_path = require_chromium()
     artifacts = Path(os.environ.get("LSRL_BROWSER_ARTIFACTS") or tmp_path)
     artifacts.mkdir(parents=True, exist_ok=True)
     options = webdriver.ChromeOptions()
