@@ -89,6 +89,17 @@ def _layers(config: Config) -> dict:
             "agent": dataclasses.asdict(config.agent)}
 
 
+EVALUATION = ("eval_every", "eval_episodes", "checkpoint_every")
+"""Run fields that never change training (tests/test_domains.py: evaluation; test_checkpoints: cadence)."""
+
+
+def _training(config: Config) -> dict:
+    """`_layers` without the evaluation schedule and the checkpoint cadence: what training depends on."""
+    layers = _layers(config)
+    layers["run"] = {k: v for k, v in layers["run"].items() if k not in EVALUATION}
+    return layers
+
+
 def _difference(a: dict, b: dict, prefix: str = "") -> str | None:
     for key in sorted(set(a) | set(b)):
         x, y = a.get(key), b.get(key)
@@ -124,9 +135,9 @@ def _check_fair(by_env: dict[str, list[RunResult]], folder: Path) -> None:
         diff = _difference(_budget(first), _budget(r.config))
         require(diff is None, f"the runs in {folder} mix budgets ({run_name(r.config)} differs from "
                               f"{run_name(first)} in {diff}); point --results at runs of one budget")
-    for r in shipped:
+    for r in shipped:  # the evaluation schedule may have changed since: the new runs take the shipped one
         now = make_config(r.config.env, r.config.criterion, preset=r.config.preset, seed=r.config.seed)
-        diff = _difference(_layers(r.config), _layers(now))
+        diff = _difference(_training(r.config), _training(now))
         require(diff is None, f"{run_name(r.config)} in {folder} no longer matches this library's "
                               f"{r.config.preset!r} preset ({diff}, shipped vs now): the comparison would not be "
                               f"fair (rerun the shipped benchmark with this library)")
@@ -189,7 +200,8 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
         configs = []
         for env, runs in by_env.items():
             for s in seeds:
-                c = make_config(env, name, preset=runs[0].config.preset, seed=s)
+                c = make_config(env, name, preset=runs[0].config.preset, seed=s,  # evaluated as the shipped runs
+                                **{k: getattr(runs[0].config.run, k) for k in EVALUATION})
                 diff = _difference(_layers(runs[0].config), _layers(c))
                 require(diff is None, f"criterion {name!r} changes the run's settings ({diff}); a criterion "
                                       f"must leave the budget and the agent as they are")

@@ -238,7 +238,11 @@ def test_lab_dry_run_plans_a_new_criterion_file_against_the_shipped_results(doma
     monkeypatch.chdir(tmp_path)
     assert main(["lab", EXAMPLE, "--domain", domain, "--dry-run"]) == 0, capsys.readouterr().err
     printed = capsys.readouterr().out
-    assert printed.splitlines()[1:] == [f"  {name}" for name in runs]
+    # a shipped set made at an older evaluation schedule is matched by runs at that schedule: their names
+    # then carry the digest of that override
+    lines = printed.splitlines()[1:]
+    assert len(lines) == len(runs) and all(re.fullmatch(rf"  {name}(-[0-9a-f]{{8}})?", line)
+                                           for name, line in zip(runs, lines)), lines
     assert "doubling" not in lsrl_lab.criteria.available() and list(tmp_path.iterdir()) == []
 
 
