@@ -23,7 +23,7 @@ def test_run_writes_a_complete_run_folder(tmp_path, capsys):
     assert folder.name.startswith("gymic-fix-smoke-seed0-")   # overrides: the settings' digest follows
     names = {p.name for p in folder.iterdir()}
     assert names == {"config.json", "eval_curve.csv", "episode_returns.csv", "switches.csv", "trace.npz",
-                     "summary.json"}
+                     "summary.json", "metrics.csv"}
     meta = json.loads((folder / "config.json").read_text())
     assert meta["config"]["run"]["total_steps"] == 600 and meta["config"]["agent"]["learning_starts"] == 200
     assert {"lsrl_lab", "torch", "gymnasium", "numpy", "git_commit"} <= set(meta["versions"])
