@@ -100,11 +100,11 @@ def _training(config: Config) -> dict:
     return layers
 
 
-def _difference(a: dict, b: dict, prefix: str = "") -> str | None:
-    for key in sorted(set(a) | set(b)):
+def _difference(a: dict, b: dict, prefix: str = "", skip: tuple = ()) -> str | None:
+    for key in sorted((set(a) | set(b)) - set(skip)):
         x, y = a.get(key), b.get(key)
         if isinstance(x, dict) and isinstance(y, dict):
-            found = _difference(x, y, f"{prefix}{key}.")
+            found = _difference(x, y, f"{prefix}{key}.", skip)
             if found:
                 return found
         elif x != y:
@@ -124,15 +124,15 @@ def _check_fair(by_env: dict[str, list[RunResult]], folder: Path) -> None:
     require(versions == [__version__],
             f"the runs in {folder} were made with lsrl_lab {', '.join(versions)} and this is {__version__}: the "
             f"comparison would not be fair (install that version, or rerun the shipped benchmark with this one)")
-    for runs in by_env.values():  # one game or task: every layer shared
-        reference = _layers(runs[0].config)
+    for runs in by_env.values():  # one game or task: every layer that training depends on shared
+        reference = _training(runs[0].config)
         for r in runs[1:]:
-            diff = _difference(reference, _layers(r.config))
+            diff = _difference(reference, _training(r.config))
             require(diff is None, f"the runs in {folder} do not share one setting ({run_name(r.config)} differs "
                                   f"in {diff}); point --results at runs of one budget")
     first = shipped[0].config
     for r in shipped:  # across games or tasks: one budget
-        diff = _difference(_budget(first), _budget(r.config))
+        diff = _difference(_budget(first), _budget(r.config), skip=EVALUATION)
         require(diff is None, f"the runs in {folder} mix budgets ({run_name(r.config)} differs from "
                               f"{run_name(first)} in {diff}); point --results at runs of one budget")
     for r in shipped:  # the evaluation schedule may have changed since: the new runs take the shipped one
@@ -200,9 +200,10 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
         configs = []
         for env, runs in by_env.items():
             for s in seeds:
-                c = make_config(env, name, preset=runs[0].config.preset, seed=s,  # evaluated as the shipped runs
-                                **{k: getattr(runs[0].config.run, k) for k in EVALUATION})
-                diff = _difference(_layers(runs[0].config), _layers(c))
+                none = next(r for r in runs if r.config.criterion == "none")  # evaluated as its reference
+                c = make_config(env, name, preset=runs[0].config.preset, seed=s,
+                                **{k: getattr(none.config.run, k) for k in EVALUATION})
+                diff = _difference(_training(runs[0].config), _training(c))
                 require(diff is None, f"criterion {name!r} changes the run's settings ({diff}); a criterion "
                                       f"must leave the budget and the agent as they are")
                 configs.append(c)
