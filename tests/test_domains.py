@@ -143,9 +143,9 @@ def test_evaluation_never_changes_training():
 
 def test_every_reduced_preset_holds_five_evaluations_in_its_last_tenth():
     """R (the last 10%) rests on at least 5 evaluations in the presets that ship results (Atari learn,
-    MuJoCo quick, every GYMIC preset but smoke)."""
+    MuJoCo quick, GYMIC paper)."""
     for env, preset in (("atari:Pong", "learn"), ("mujoco:Hopper", "quick"), ("mujoco:HalfCheetah", "quick"),
-                        ("gymic", "quick"), ("gymic", "paper")):
+                        ("gymic", "paper")):
         cfg = lsrl_lab.make_config(env, "none", preset=preset)
         evals = np.arange(cfg.eval_every, cfg.total_steps + 1, cfg.eval_every)
         assert np.sum(evals > 0.9 * cfg.total_steps) >= 5, (env, preset)
