@@ -399,9 +399,9 @@ def sync(*folders: str | os.PathLike) -> list[Path]:
 
 # --- the student's tree ---------------------------------------------------------------------------
 RELEASED = ("lsrl_lab", "notebooks", "exercises", "docs", "results", "examples", "README.md", "LICENSE",
-            "pyproject.toml", "setup.py", "MANIFEST.in")
-"""What a student needs, relative to the course root: the package (and what installs it), the lessons, the
-exercises, the docs and the shipped results."""
+            "pyproject.toml", "setup.py", "MANIFEST.in", "requirements.txt", "postBuild", "runtime.txt")
+"""What a student needs, relative to the course root: the package (and what installs it, on a machine or on
+Binder), the lessons, the exercises, the docs and the shipped results."""
 INSTRUCTORS_ONLY = ("solutions", "docs/instructors.md")
 """Never released: the solutions, and the instructors' notes (worked answers, the rubric)."""
 NOT_COPIED = ("__pycache__", "*.pyc", "*.egg-info", ".*", "runs", "_results")

@@ -12,6 +12,28 @@
 #     name: python3
 # ---
 
+# %% tags=["setup"]
+# Colab, Binder or any Jupyter where lsrl_lab is not installed: clone the course and install it, with the
+# shipped results (a few minutes, once). Where it is installed, this cell only says which copy runs.
+import importlib.util
+import os
+import subprocess
+import sys
+
+REPOSITORY = os.environ.get("LSRL_REPO", "https://github.com/lsrl-lab/lsrl_lab")
+CLONE = ["git", "clone", "--depth", "1", REPOSITORY, "lsrl_lab_course"]
+INSTALL = [sys.executable, "-m", "pip", "install", "--quiet", "./lsrl_lab_course[course,atari,mujoco]"]
+if importlib.util.find_spec("lsrl_lab") is None:
+    for command in ([] if os.path.isdir("lsrl_lab_course") else [CLONE]) + [INSTALL]:
+        print("$", " ".join(command), flush=True)
+        subprocess.run(command, check=True)
+    importlib.invalidate_caches()
+if "google.colab" in sys.modules:  # Colab draws ipywidgets 8 through its own widget manager
+    from google.colab import output
+    output.enable_custom_widget_manager()
+import lsrl_lab
+print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)}")
+
 # %% [markdown]
 # # 06 · From run folders to the paper's tables: RSI two ways, the σ sweep, no-log RSI, t-tests, the findings
 #
