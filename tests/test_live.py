@@ -89,3 +89,19 @@ def test_tensorboard_without_its_extra_is_one_clear_error(tmp_path, monkeypatch)
     with pytest.raises(LsrlError, match=r'pip install "lsrl_lab\[tensorboard\]"'):
         train(_config(), tmp_path / "run", progress=False, tensorboard=True)
     assert not (tmp_path / "run").exists()
+
+
+def test_tensorboard_files_hold_the_csvs_scalars_under_cleanrls_names(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run_dir = tmp_path / "run"
+    train(_config(), run_dir, progress=False, tensorboard=True)
+    events = EventAccumulator(str(run_dir / "tensorboard"))
+    events.Reload()
+    rows = live.read(run_dir / "metrics.csv")
+    for name in ("eval/episodic_return", "charts/episodic_return", "losses/loss"):
+        want = [(int(r["step"]), r[name]) for r in rows if r[name] is not None]
+        got = [(e.step, e.value) for e in events.Scalars(name)]
+        assert want and [s for s, _ in got] == [s for s, _ in want], name
+        np.testing.assert_allclose([v for _, v in got], [v for _, v in want], rtol=1e-5, err_msg=name)
+    assert [e.value for e in events.Scalars("charts/switches")] == [r["switches"] for r in rows]
