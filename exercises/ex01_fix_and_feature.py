@@ -134,3 +134,4 @@ for scale in (0.0, 0.001, 0.003, 0.01, 0.03):
 #   criterion's GYMIC cost in Table 1 (RSI 9.63, i.e. Ĉ/C ≈ 15,000)? Would so sparse a schedule learn?
 # - Read `lsrl_lab/criteria/base.py`: by default sim(B) is only computed at episode resets. Why is a
 #   forced deployment needed on top (think of Pong)?
+

@@ -85,3 +85,4 @@ for name, (ratio, table_1) in paper.items():
 # - The paper's tables mix two conventions for Ĉ: the measured cost of the None run and the number of
 #   env steps after learning starts. Which one makes every criterion look better, and by how much for
 #   Rainbow, which updates once every 4 env steps?
+

@@ -131,3 +131,4 @@ for k in range(1, DEMO_STEPS + 1):
 # - On GYMIC the paper found Visitation about as costly as None (RSI 0). Explain why from the demo.
 # - The authors' SAC code hashed [x; a] jointly for continuous actions. Why can't a continuous action
 #   be a dictionary key the way an action index can?
+

@@ -113,3 +113,4 @@ print(f"{len(switch_episodes)} switches in {DEMO_EPISODES} episodes, at episodes
 #   switch more or less often here? The paper says the determinant "can be particularly inaccurate".
 # - The authors' code also switched on every newly reached h (`new_bucket_switch=True`): on Atari,
 #   with episodes of thousands of steps, what would that cost?
+

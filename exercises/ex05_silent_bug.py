@@ -200,3 +200,4 @@ print(f"your deploy: the switch log says {log.cost} switches; the deployed netwo
 #   `state_dict()` returns tensors that share memory with `online`?
 # - With the bug, what would the reward curve of FIX_1000 look like compared with None? Which of the
 #   paper's conclusions would such a bug quietly overturn?
+

@@ -109,3 +109,4 @@ print("the same run, bit for bit" if same else
 #   ±15: what does the clamp do to every target, and what would the network learn?
 # - With γ^n = 0 (a terminal transition) the target is a single atom at G. Show that your projection
 #   then puts all the mass on at most two support points, and exactly one when G is on the support.
+

@@ -104,3 +104,4 @@ print(f"evaluation returns: library {library_run.eval_curve[:, 1].round(2).tolis
 # - Drop the correction term and rerun the SAC comparison: which way does the entropy bonus α log π push
 #   the actions, and why does the policy drift to ±1?
 # - Write the naive log(1 − tanh²u) and find the smallest u (float32) where it returns −inf.
+

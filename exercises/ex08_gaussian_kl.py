@@ -103,3 +103,4 @@ print(f"KL at each check, yours:   {your_run.trace[:5, 1].round(4).tolist()} ...
 #   actor narrows its Gaussians as it learns?
 # - The criterion averages the KL over dimensions. Hopper has 3, Humanoid 17: how would a sum change
 #   what σ_p = 1.5 means across tasks?
+

@@ -172,3 +172,4 @@ print(f"largest gap to the exact values: as written {abs(learned - exact).max():
 #   last step before the cap.)
 # - The library's replay (`lsrl_lab/replay.py`) stores `terminated` and `truncated` separately and keeps
 #   the real last frame of an episode. Find where, and check that its n-step targets bootstrap at a cap.
+

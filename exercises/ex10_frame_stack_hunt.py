@@ -150,3 +150,4 @@ plt.show()
 #   GYMIC agent notice more?
 # - `lsrl_lab/replay.py` rebuilds stacks in `ReplayRing.stacked` without a Python loop. How does it find
 #   each stack's episode start, and where does it store the episode boundaries?
+

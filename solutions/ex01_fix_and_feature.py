@@ -139,3 +139,31 @@ for scale in (0.0, 0.001, 0.003, 0.01, 0.03):
 #   criterion's GYMIC cost in Table 1 (RSI 9.63, i.e. Ĉ/C ≈ 15,000)? Would so sparse a schedule learn?
 # - Read `lsrl_lab/criteria/base.py`: by default sim(B) is only computed at episode resets. Why is a
 #   forced deployment needed on top (think of Pong)?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. More, slightly. Rerunning this notebook's demo (same seed, the same 512 random states) with
+#    `features(states, layer="hidden")` gives sim(B) = 0.9994 / 0.9948 / 0.9499 / 0.7477 at noise
+#    0.001 / 0.003 / 0.01 / 0.03, against 0.9995 / 0.9960 / 0.9613 / 0.7548 at the encoder output.
+#    Both cross σ_f = 0.97 between noise 0.003 and 0.01, so the decision here is the same; the hidden
+#    layer sits one layer further downstream, so the same weight noise compounds a little more there.
+#    A full answer states the direction and shows the printed numbers for both layers.
+#
+# 2. With Ĉ = K, FIX_n scores ln(K/(K/n)) = ln n (FIX_1000: ln 1000 = 6.91), so matching Ĉ/C ≈ 15,000
+#    needs n ≈ 15,000 env steps: about 13 deployments in 200,000 env steps (200,000 / 15,152 ≈ 13.2).
+#    Whether it would learn is open: the online network still learns from every update, but the replay
+#    is filled by only about 13 successive behaviour policies, each acting for 15,000 env steps, so
+#    the data improve slowly. On GYMIC the reward test is lenient (a random policy already scores
+#    about 13 of the possible 15, Sec. 5.3), so it may well pass; the difference from Feature is that
+#    Feature spends its few switches when the features change (early in training), FIX spends them
+#    evenly. A good answer says what to measure: train FIX with `n=15000` at the paper preset and
+#    compare its R with None's.
+#
+# 3. With `check="reset"` the statistic is computed only when an episode ends (`decide` in
+#    `criteria/base.py`), so a deployment can only happen at an episode end. A Pong episode is a whole
+#    game to 21 points (thousands of agent steps, up to the 108K-frame cap), and a poor or stuck
+#    deployed policy can make episodes that long or longer, so without a fallback the deployed network
+#    could stay stale for tens of thousands of steps and keep filling the replay with its own data.
+#    `force_interval` (10,000 env steps by default) forces a deployment after that many steps without
+#    a check, so the deployed policy is refreshed at least that often whatever the episode length.

@@ -86,3 +86,25 @@ for name, (ratio, table_1) in paper.items():
 # - The paper's tables mix two conventions for Ĉ: the measured cost of the None run and the number of
 #   env steps after learning starts. Which one makes every criterion look better, and by how much for
 #   Rainbow, which updates once every 4 env steps?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. RSI is 0 either because the reward test fails or because ln(max(Ĉ/C, 1)) = 0. Visitation kept the
+#    reward, so its cost C was at least Ĉ: it switched as often as None (or more), and the max(·, 1)
+#    floors its score at 0 rather than letting it go negative. In the shipped GYMIC runs its cost is
+#    exactly None's, 20,000 switches in every seed (`results/README.md`): nearly every hashed (φ(x),
+#    a) of GYMIC's continuous states is new, so it deploys at every update.
+#
+# 2. The indicator passes when 10 > (1 − σ)·13, i.e. σ > 3/13 ≈ 0.231, strictly. On the grid 0.0, 0.1,
+#    …, 0.9 the RSI is 0 up to σ = 0.2 and jumps to ln(Ĉ/C_J) from σ = 0.3 on. `metrics.sigma_sweep`
+#    run on `{"t": {"none": (13, 1000), "J": (10, 10)}}` with those σ gives exactly that: 0.0 for σ ≤
+#    0.2 and 4.61 = ln 100 for σ ≥ 0.3. It is a step function, never a gradual rise: σ only decides
+#    whether the cost ratio is counted.
+#
+# 3. Ĉ = K (env steps after learning starts) makes every criterion look better. With Rainbow's one
+#    update every 4 env steps, None can change its deployed network at most once per update, so its
+#    measured cost is K/4: Ĉ = K is 4 times larger and adds ln 4 = 1.39 to the RSI of every criterion
+#    that passes the reward test (None itself then scores 1.39 instead of 0). The shipped GYMIC row
+#    shows it: FIX 5.52 against 6.91, Feature 8.17 against 9.56, a difference of 1.39 every time
+#    (`results/README.md`; `docs/rsi.md`).

@@ -139,3 +139,33 @@ for k in range(1, DEMO_STEPS + 1):
 # - On GYMIC the paper found Visitation about as costly as None (RSI 0). Explain why from the demo.
 # - The authors' SAC code hashed [x; a] jointly for continuous actions. Why can't a continuous action
 #   be a dictionary key the way an action index can?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. Measured with this notebook's demo over the full 20,000 env steps: NOISE = 0.05 gives 2,215
+#    switches and 560 hashed pairs, NOISE = 0.3 gives 15,506 switches and 11,546 pairs (None would
+#    switch at all 20,000). With NOISE = 0.3 and k = 8 rows of A it drops to 4,646 switches and 1,704
+#    pairs (the stream differs a little, since A is drawn from the same generator). Fewer bits means
+#    at most 2^8 × 25 = 6,400 keys, so more states share a count and their counts reach high powers of
+#    2; the price is that states that differ are counted as one, so the counts no longer say which
+#    situations are new.
+#
+# 2. Less likely than the dimension suggests. A code is the signs of 32 projections; for uint8 frames
+#    much of each projection comes from the static background, and consecutive frames differ in a few
+#    pixels, so many states share a code (and the same screens recur exactly). The shipped Atari runs
+#    confirm it: Visitation deployed 249 times on Pong and 929 on Breakout, against None's 22,500
+#    (`results/README.md`), while on GYMIC's and MuJoCo's continuous states it deploys as often as
+#    None.
+#
+# 3. GYMIC's states are continuous and noisy: every patient's features differ, like the demo with
+#    NOISE = 0.3, so nearly every hashed (φ(x), a) is new, with 25 actions multiplying the keys. A new
+#    pair fires at its first visit (count 1), so the criterion asks to deploy at almost every step,
+#    and Eq. 1 then counts a switch at every update, as for None. In the shipped runs Visitation's
+#    cost is exactly None's (20,000), so ln(max(Ĉ/C, 1)) = 0.
+#
+# 4. A continuous action is a float vector drawn from a continuous distribution: two actions are
+#    almost never exactly equal, so a key on the raw floats would be new at every step (and a numpy
+#    array is not hashable at all; its bytes would be, but would still almost never repeat). An action
+#    index is one of a few integers, so (φ(x), a) pairs recur. Hashing [x; a] jointly puts the action
+#    through the same sign-projection, so nearby actions share a code and counts can grow.

@@ -128,3 +128,30 @@ print(f"{len(switch_episodes)} switches in {DEMO_EPISODES} episodes, at episodes
 #   switch more or less often here? The paper says the determinant "can be particularly inaccurate".
 # - The authors' code also switched on every newly reached h (`new_bucket_switch=True`): on Atari,
 #   with episodes of thousands of steps, what would that cost?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. The action direction grows fastest: each visit adds a² (E[a²] ≈ 196 for a uniform 0..24) to it,
+#    against 1 per ±1 coordinate. In the demo after 2,000 episodes Λ_0 has λ_max ≈ 385,000 with its
+#    eigenvector almost exactly the action axis, and λ_min ≈ 1,580 along the sign coordinates: the
+#    bottleneck is a φ direction. Scaling the action to [0, 1] (a/24) gives λ_max ≈ 2,480 and λ_min ≈
+#    660, now along the action axis; the switches barely change (13 raw, 12 scaled, in 2,000 episodes,
+#    measured with the library's `Info(form="text")` on the same stream), because the rule compares
+#    λ_min with itself.
+#
+# 2. Much more often: on the demo's stream the library's `criteria.make("info", form="text",
+#    statistic="det")` switches 822 times in 2,000 episodes, against 13 with λ_min. log det is the sum
+#    of the logs of all 33 eigenvalues, so it rises by ln 2 as soon as their product doubles, which
+#    growth in the already well-known directions achieves on its own, and it grows from the very first
+#    visit, before Λ_h has full rank. It measures the total volume of information, not the least-known
+#    direction that the doubling argument is about, which is why it can be "particularly inaccurate"
+#    as a proxy.
+#
+# 3. In the demo `new_bucket_switch=True` adds exactly one switch per timestep h (23 against 13: the
+#    10 timesteps of these episodes). With one Λ_h per timestep (the text form) an Atari run would
+#    switch once for every timestep that an episode reaches for the first time: the whole first long
+#    episode after learning starts, and then every step by which an episode outlasts all earlier ones.
+#    Episodes of thousands of agent steps (up to 27K at the 108K-frame cap) make that thousands of
+#    switches, arriving exactly as the agent learns to survive longer; a good answer notes that the
+#    cost depends on the longest episode reached, not on how much is learned.

@@ -204,3 +204,28 @@ print(f"your deploy: the switch log says {log.cost} switches; the deployed netwo
 #   `state_dict()` returns tensors that share memory with `online`?
 # - With the bug, what would the reward curve of FIX_1000 look like compared with None? Which of the
 #   paper's conclusions would such a bug quietly overturn?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. `return online` fails with "expected a network distinct from online, got online itself" and names
+#    the known mistake (the deployed policy follows every update). `load_state_dict(..., assign=True)`
+#    fails with "expected deployed unchanged until the next deploy, got deployed changed in [...]" and
+#    the hint that deployed and online share the same tensors; the notebook's `dep.data = onl.data`
+#    gets the same failure plus its own known-mistake line (copy the values instead). All three are
+#    the same bug: after the first deploy the two networks share storage.
+#
+# 2. `load_state_dict` without `assign` copies each incoming tensor into the module's existing
+#    parameter and buffer with an in-place `copy_`, so `deployed` keeps its own storage and only the
+#    values move; the sharing of `state_dict()`'s tensors with `online` lasts only for the duration of
+#    the copy. `assign=True` instead makes the module's parameters the given tensors themselves, which
+#    is exactly the aliasing the check catches.
+#
+# 3. After its first switch the "FIX_1000" deployed network is the online one, so it acts as None does
+#    (changing at every update, as the notebook's watcher shows: at the smoke budget the log says 4
+#    switches, the deployed network changed at 76 env steps); its reward curve would sit on None's,
+#    while its log still reports one switch per 1,000 env steps. Every criterion would then seem to
+#    keep None's reward at a fraction of its cost, so the paper's central conclusion, that low
+#    switching costs little or no reward (the RSI reward test, e.g. Feature's best RSI "without hurt
+#    to sample efficiency"), would be manufactured by the bug, and so would "less training
+#    fluctuations".

@@ -119,3 +119,22 @@ print("the same run, bit for bit" if same else
 #   ±15: what does the clamp do to every target, and what would the network learn?
 # - With γ^n = 0 (a terminal transition) the target is a single atom at G. Show that your projection
 #   then puts all the mass on at most two support points, and exactly one when G is on the support.
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. Every shifted atom T z = G + γ^n z is clamped into [−1, 1]. GYMIC's only non-zero reward is ±15
+#    at the end of a stay, so every target that contains it collapses onto a single atom at v_max or
+#    v_min, and the distinction between an outcome 1, 2 or 3 steps ahead (γ^j × 15) is lost;
+#    bootstrapped targets without a reward are squeezed towards 0 by γ^n. The network can only learn
+#    distributions on [−1, 1], roughly a rescaled (and distorted) probability of release against
+#    death, not returns. (The library's default support [−10, 10] already clamps ±15 to ±10:
+#    `project_distribution` with G = 15, γ^n = 0 puts all the mass on 10.)
+#
+# 2. With γ^n = 0 every atom moves to the same point T z_j = G, so clip(G) and b = (clip(G) −
+#    v_min)/Δz are the same for all j. All the mass Σ p_j = 1 then goes to l = ⌊b⌋ with weight u − b
+#    and to u = ⌈b⌉ with weight b − l: at most two adjacent support points. When G lies on the support
+#    (or outside it, clamped to an end) b is an integer, l = u, and the l == u rule gives the whole
+#    mass to l: one point. Measured with the library's projection on [−10, 10]: G = 0.3 gives 0.25 at
+#    0.0 and 0.75 at 0.4. In float32 b may miss the integer by a round-off: for 13 of the 51 support
+#    values G = z_i leaves about 2e-6 on a neighbour.

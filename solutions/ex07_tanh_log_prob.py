@@ -105,3 +105,18 @@ print(f"evaluation returns: library {library_run.eval_curve[:, 1].round(2).tolis
 # - Drop the correction term and rerun the SAC comparison: which way does the entropy bonus α log π push
 #   the actions, and why does the policy drift to ±1?
 # - Write the naive log(1 − tanh²u) and find the smallest u (float32) where it returns −inf.
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. Without −log(1 − tanh²u) the "log π" is the Gaussian log-density of u, which is most negative for
+#    large |u|. SAC's actor minimises α log π − Q, so the entropy bonus then rewards large |u| (wide
+#    Gaussians, means pushed outwards) at no cost, although a = tanh(u) saturates there and the true
+#    density of a piles up at ±1 (it is the correction term that charges for that). The policy drifts
+#    towards bang-bang actions at ±1. What to look at: the rerun's actions and evaluation returns
+#    against the library's run.
+#
+# 2. Measured in float32 by stepping through consecutive floats: the naive `torch.log(1 -
+#    torch.tanh(u)**2)` first returns −inf at u ≈ 9.01084, where tanh(u) rounds to exactly 1.0 (just
+#    below, it still returns about −15.9). That matches the notebook's remark that tanh rounds to ±1
+#    beyond |u| ≈ 9; the stable form 2 (log 2 − u − softplus(−2u)) stays finite for every u.

@@ -102,3 +102,20 @@ print(f"KL at each check, yours:   {your_run.trace[:5, 1].round(4).tolist()} ...
 #   actor narrows its Gaussians as it learns?
 # - The criterion averages the KL over dimensions. Hopper has 3, Humanoid 17: how would a sum change
 #   what σ_p = 1.5 means across tasks?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. Per dimension, with the deployed spread σ_d fixed and the online spread σ_o shrinking: KL(π_onl ‖
+#    π_dep) = log(σ_d/σ_o) + σ_o²/(2σ_d²) − 1/2 grows only like the log of the ratio, while KL(π_dep ‖
+#    π_onl) = log(σ_o/σ_d) + σ_d²/(2σ_o²) − 1/2 grows like its square. At a ratio of 2 they are 0.32
+#    and 0.81 nats, at 4 they are 0.92 and 6.11 (computed from the formula). The swapped direction
+#    grows much faster (it also divides any mean shift by the small online variance), so it would fire
+#    far more often as the actor becomes confident; compare the two KL traces on the run to see it.
+#
+# 2. With independent dimensions the KL of the whole Gaussian is the sum over dimensions; the
+#    criterion divides it by d. As a sum, σ_p = 1.5 would allow 0.5 nats per dimension on Hopper but
+#    only about 0.09 on Humanoid: the same per-dimension drift would trigger 17/3 ≈ 5.7 times sooner
+#    on Humanoid. Keeping the mean, σ_p = 1.5 means the same per-dimension tolerance on every task (a
+#    sum threshold of 4.5 on Hopper and 25.5 on Humanoid), so one σ_p can be carried from task to
+#    task.

@@ -173,3 +173,23 @@ print(f"largest gap to the exact values: as written {abs(learned - exact).max():
 #   last step before the cap.)
 # - The library's replay (`lsrl_lab/replay.py`) stores `terminated` and `truncated` separately and keeps
 #   the real last frame of an episode. Find where, and check that its n-step targets bootstrap at a cap.
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. Counting the full-budget data (20,000 episodes, 114,957 transitions): the share of each state's
+#    transitions that end at the cap is 1.6% for state 0, 8.9% for state 1, 23.2% for state 2 and
+#    22.7% for state 3, so the bug cuts the bootstrap most often at states 2 and 3 (reaching step 6
+#    without finishing means having moved right only two or three times in the first five steps). The
+#    values show that plus propagation: the gaps to the exact values are −1.15, −1.29, −1.08, −0.50
+#    for states 0–3, i.e. 21%, 28%, 33% and 27% of the exact 5.52, 4.52, 3.31, 1.82. State 2 loses the
+#    largest share; states 0 and 1 are cut rarely but inherit the underestimates of the states they
+#    bootstrap from.
+#
+# 2. In `ReplayRing.end_episode(final_frame, terminated)` the episode's real last frame is written as
+#    an extra marker entry, with `terminal` set only when the episode terminated; a truncated episode
+#    gets a marker with `terminal=False` (so "truncated" is a marker that is not terminal).
+#    `ReplayRing.get` computes `done = is_marker[nxt] & terminal[nxt]` and the discount 0 only then,
+#    and `stacked(nxt)` rebuilds the next observation from the marker's frame. Checked on a 5-step
+#    episode ending in a cap: the last two transitions get discounts 0.81 and 0.9 (γ^m, bootstrapping
+#    from the final frame); with `terminated=True` they get 0.

@@ -160,3 +160,22 @@ plt.show()
 #   GYMIC agent notice more?
 # - `lsrl_lab/replay.py` rebuilds stacks in `ReplayRing.stacked` without a Python loop. How does it find
 #   each stack's episode start, and where does it store the episode boundaries?
+
+# %% [markdown] tags=["solution-only"]
+# ## Worked answers (instructors)
+#
+# 1. The bug sets `begin` one step late, so the first 4 stored steps of every episode are wrong: step
+#    0 holds the previous episode's last frames, steps 1–3 lose the episode's first frame to padding.
+#    With episodes of 9.56 stored steps on average (1,000 episodes at the full budget) that is 39.4%
+#    of the stored observations, as the notebook prints, and Σ min(length, 4) / Σ length = 39.6%
+#    predicts it. An Atari episode of thousands of frames loses at most 4 stacks of them (below 0.4%
+#    for 1,000 steps), while on GYMIC about two in five training inputs are wrong, among them every
+#    stack of a stay's first four steps, so the agent learns its early decisions from corrupted
+#    states.
+#
+# 2. `stacked(idx)` gathers, for each index, the positions idx − 3 … idx of the frame ring at once and
+#    zeroes the slots whose offset back is larger than the entry's episode timestep, `timestep[idx] <
+#    back`: an entry at timestep h has only h frames of its own episode before it. The boundaries are
+#    therefore stored as the per-entry episode timestep h (`self.timestep`, 0 at an episode's first
+#    step, written by `_write`), with the marker entries (`is_marker`) that `end_episode` writes
+#    holding each episode's final frame.
