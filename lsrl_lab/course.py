@@ -402,7 +402,7 @@ RELEASED = ("lsrl_lab", "notebooks", "exercises", "docs", "results", "examples",
             "pyproject.toml", "setup.py", "MANIFEST.in", "requirements.txt", "postBuild", "runtime.txt")
 """What a student needs, relative to the course root: the package (and what installs it, on a machine or on
 Binder), the lessons, the exercises, the docs and the shipped results."""
-INSTRUCTORS_ONLY = ("solutions", "docs/instructors.md")
+INSTRUCTORS_ONLY = ("solutions", "docs/instructors.md", "docs/answers.md")
 """Never released: the solutions, and the instructors' notes (worked answers, the rubric)."""
 NOT_COPIED = ("__pycache__", "*.pyc", "*.egg-info", ".*", "runs", "_results")
 """Caches, checkpoints and local runs (the .gitignore's), wherever they are."""
