@@ -102,6 +102,93 @@ from lsrl_lab.criteria.functional import batch_similarity, cosine_similarity
 # %matplotlib inline
 
 # %% [markdown]
+# ## The result first: similarity against error over every minimiser
+#
+# **Why this matters for the RL lessons.** The feature criterion of lessons 01–04 deploys when the
+# mean cosine similarity sim(B) between the deployed and the online network's features, on a batch B
+# of *recent* states (512 drawn from the last 10,000 transitions), falls to σ_f or below (Eqs. 3–4).
+# Appendix D's theorem is the paper's argument for that rule: the deployed network plays f¹, a
+# representation fitted to the data seen up to its deployment (D1), the online network plays f¹⁺²,
+# fitted to everything since (D1 ∪ D2), and the recent batch is the data both are compared on. If a
+# low similarity on that data implies that f¹ predicts badly, a low sim(B) is a reason to switch.
+# The figure below is what this lesson finds when it computes the appendix's construction exactly.
+#
+# Each panel is one α (the fraction of the data in D2) at k = `PLOT_K` dimensions. Each dot is a group
+# of the minimisers f¹ of the D1 risk that share m, the number of D2 coordinates whose sign f¹ gets
+# wrong (the dot's area grows with the group's size, C(αk, m)). Solid lines: the exact relations
+# MAE = 1 − sim and MSE = 2(1 − sim) that section 4 derives. The theorem claims that no minimiser lies
+# in the shaded box (similarity < α and error < 1 − α); the star is the proof's "silent on D2"
+# picture of section 6. Each minimiser is evaluated here with the library's `batch_similarity` (Eq. 4)
+# on its features on all k inputs; sections 2–4 build the same numbers step by step, by exhaustive
+# enumeration of F, and section 8 checks that they are the ones drawn here.
+
+# %%
+def minimiser_groups(k, alpha):
+    """{m: (count, sim, mse, mae, 0/1)} over the ERM minimisers of the D1 risk, by their m wrong D2 signs.
+
+    On input e_i, f¹⁺²(e_i) = e_i and a minimiser f¹ with sign s_i on coordinate i has f¹(e_i) = s_i e_i,
+    predicting s_i against the label 1 (section 2 shows this by hand)."""
+    n2 = round(alpha * k)
+    groups = {}
+    for m in range(n2 + 1):
+        signs = np.ones(k)
+        signs[k - m:] = -1.0                         # m wrong signs among D2's coordinates
+        f1, f12 = torch.as_tensor(np.diag(signs)), torch.eye(k, dtype=torch.float64)
+        sim = batch_similarity(f1, f12)              # Eq. 4 over D1 u D2
+        groups[m] = (math.comb(n2, m), sim, float(((1 - signs) ** 2).mean()),
+                     float(np.abs(1 - signs).mean()), float((signs != 1).mean()))
+    return groups
+
+
+def plot_minimisers(k, alphas):
+    fig, axes = plt.subplots(1, len(alphas), figsize=(4.2 * len(alphas), 4), sharey=True, squeeze=False)
+    for ax, alpha in zip(axes[0], alphas):
+        groups = minimiser_groups(k, alpha)
+        sims = np.array([g[1] for g in groups.values()])
+        sizes = np.array([g[0] for g in groups.values()])
+        area = 25 + 200 * sizes / sizes.max()
+        ax.add_patch(plt.Rectangle((-0.05, 0), alpha + 0.05, 1 - alpha, color="tab:red", alpha=0.12,
+                                   label="theorem: no f¹ here"))
+        grid = np.linspace(0, 1, 50)
+        ax.plot(grid, 2 * (1 - grid), color="tab:blue", lw=1, alpha=0.6)
+        ax.plot(grid, 1 - grid, color="tab:green", lw=1, alpha=0.6)
+        ax.scatter(sims, [g[2] for g in groups.values()], s=area, color="tab:blue", label="MSE of each f¹", zorder=3)
+        ax.scatter(sims, [g[3] for g in groups.values()], s=area, color="tab:green", marker="s",
+                   label="MAE of each f¹", zorder=3)
+        ax.scatter(sims, [g[4] for g in groups.values()], s=area, color="tab:gray", marker="^", label="0/1 error",
+                   zorder=3)
+        ax.scatter([1 - alpha], [alpha], marker="*", s=220, color="black", label="proof's 'predicts 0 on D2'",
+                   zorder=4)
+        ax.axvline(alpha, color="tab:red", ls="--", lw=1)
+        ax.axhline(1 - alpha, color="tab:red", ls=":", lw=1)
+        ax.set_title(f"k = {k}, α = {alpha:.3g}  ({int(sizes.sum())} minimisers)")
+        ax.set_xlabel("similarity of f¹ and f¹⁺² (Eq. 4 on D1 ∪ D2)")
+        ax.set_xlim(-0.05, 1.05)
+        ax.set_ylim(0, 2.1)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("prediction error of f¹ on D1 ∪ D2")
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    plt.show()
+
+
+plot_alphas = [a for a in ALPHAS if abs(a * PLOT_K - round(a * PLOT_K)) < 1e-9 and 0 < round(a * PLOT_K) < PLOT_K]
+plot_alphas = plot_alphas if len(plot_alphas) <= 4 else [plot_alphas[i] for i in (0, 3, len(plot_alphas) - 2, -1)]
+plot_minimisers(PLOT_K, plot_alphas)
+
+# %% [markdown]
+# Read the panels left to right. For small α every dot sits to the right of the dashed line
+# (similarity ≥ 1 − 2α ≥ α): the theorem's hypothesis never triggers. For α near 1/2 the dots reach
+# left of the line, and there the squares (MAE) and circles (MSE) lie above the dotted 1 − α line,
+# as claimed, while some triangles (0/1 error) fall into the shaded box. The star, the proof's own
+# picture, sits at (1 − α, α), far from the corner the theorem describes (it happens to lie on the
+# MAE line too: a silent coordinate has absolute error 1, cosine 0). Back in RL terms: in this toy a
+# low similarity does mean a worse f¹ — the error is exactly a falling function of the similarity —
+# but with little new data (small α) the similarity cannot fall below 1 − 2α however wrong f¹ is on
+# it, so the threshold σ_f decides how much new data must accumulate before the criterion can fire.
+# The rest of the lesson derives every dot.
+
+# %% [markdown]
 # ## 1. The statement and the construction
 #
 # Setting (App. D): inputs x, labels y = ⟨w, f\*(x)⟩ for an unknown representation f\* : ℝ^k → ℝ^k and
@@ -449,52 +536,24 @@ for k, alpha in [(PLOT_K, 0.25), (PLOT_K, 0.5)]:
 # bound survives.
 
 # %% [markdown]
-# ## 8. The picture: similarity against error over all minimisers
+# ## 8. The picture, checked against the enumeration
 #
-# Each panel is one α at k = `PLOT_K`. Each dot is a group of ERM minimisers of the D1 risk with the
-# same m (the dot's area grows with the group's size, C(αk, m)). Solid lines: the exact relations
-# MAE = 1 − sim and MSE = 2(1 − sim). The theorem claims that no minimiser lies in the shaded box
-# (similarity < α and error < 1 − α); the star is the proof's "silent on D2" picture of section 6.
+# The figure at the top of the lesson drew, for k = `PLOT_K`, one dot per group of minimisers with the
+# same m, from `minimiser_groups`. Here the same groups come from the exhaustive and coordinate-wise
+# ERM of section 3 and the `evaluate` of section 4: the counts, similarities and errors must agree.
 
 # %%
-plot_alphas = [a for a in ALPHAS if (PLOT_K, a) in solutions]
-plot_alphas = plot_alphas if len(plot_alphas) <= 4 else [plot_alphas[i] for i in (0, 3, len(plot_alphas) - 2, -1)]
-fig, axes = plt.subplots(1, len(plot_alphas), figsize=(4.2 * len(plot_alphas), 4), sharey=True, squeeze=False)
-for ax, alpha in zip(axes[0], plot_alphas):
+for alpha in plot_alphas:
+    if (PLOT_K, alpha) not in solutions:
+        continue
     rows = [r for r in records if r["k"] == PLOT_K and r["alpha"] == alpha]
-    ms = sorted({r["m"] for r in rows})
-    sims = np.array([next(r["sim"] for r in rows if r["m"] == m) for m in ms])
-    sizes = np.array([sum(r["m"] == m for r in rows) for m in ms])
-    area = 25 + 200 * sizes / sizes.max()
-    ax.add_patch(plt.Rectangle((-0.05, 0), alpha + 0.05, 1 - alpha, color="tab:red", alpha=0.12,
-                               label="theorem: no f¹ here"))
-    grid = np.linspace(0, 1, 50)
-    ax.plot(grid, 2 * (1 - grid), color="tab:blue", lw=1, alpha=0.6)
-    ax.plot(grid, 1 - grid, color="tab:green", lw=1, alpha=0.6)
-    ax.scatter(sims, 2 * (1 - sims), s=area, color="tab:blue", label="MSE of each f¹", zorder=3)
-    ax.scatter(sims, 1 - sims, s=area, color="tab:green", marker="s", label="MAE of each f¹", zorder=3)
-    ax.scatter(sims, (1 - sims) / 2, s=area, color="tab:gray", marker="^", label="0/1 error", zorder=3)
-    ax.scatter([1 - alpha], [alpha], marker="*", s=220, color="black", label="proof's 'predicts 0 on D2'",
-               zorder=4)
-    ax.axvline(alpha, color="tab:red", ls="--", lw=1)
-    ax.axhline(1 - alpha, color="tab:red", ls=":", lw=1)
-    ax.set_title(f"k = {PLOT_K}, α = {alpha:.3g}  ({len(rows)} minimisers)")
-    ax.set_xlabel("similarity of f¹ and f¹⁺² (Eq. 4 on D1 ∪ D2)")
-    ax.set_xlim(-0.05, 1.05)
-    ax.set_ylim(0, 2.1)
-    ax.grid(alpha=0.3)
-axes[0][0].set_ylabel("prediction error of f¹ on D1 ∪ D2")
-axes[0][0].legend(fontsize=7, loc="upper right")
-fig.tight_layout()
-plt.show()
-
-# %% [markdown]
-# Read the panels left to right. For small α every dot sits to the right of the dashed line
-# (similarity ≥ 1 − 2α ≥ α): the theorem's hypothesis never triggers. For α near 1/2 the dots reach
-# left of the line, and there the squares (MAE) and circles (MSE) lie above the dotted 1 − α line,
-# as claimed, while some triangles (0/1 error) fall into the shaded box. The star, the proof's own
-# picture, sits at (1 − α, α), far from the corner the theorem describes (it happens to lie on the
-# MAE line too: a silent coordinate has absolute error 1, cosine 0).
+    drawn = minimiser_groups(PLOT_K, alpha)
+    for m, (count, sim, mse, mae, zero_one) in drawn.items():
+        group = [r for r in rows if r["m"] == m]
+        assert len(group) == count and all(math.isclose(r["sim"], sim, abs_tol=1e-9) and r["mse"] == mse
+                                           and r["mae"] == mae and r["zero_one"] == zero_one for r in group)
+    print(f"k = {PLOT_K}, alpha = {alpha:.3g}: the figure's {len(drawn)} groups = the enumeration's "
+          f"{len(rows)} minimisers")
 
 # %% [markdown]
 # ## 9. Verdict
@@ -532,3 +591,55 @@ plt.show()
 # 5. Lesson 01 measures the same similarity between a deployed and an online Q-network; in
 #    [`exercises/ex01_fix_and_feature`](../exercises/ex01_fix_and_feature.ipynb) you write sim(B)
 #    yourself and the feature criterion that thresholds it.
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** How many minimisers does ERM on D1 have, and why?
+#
+# <details><summary>Answer</summary>
+#
+# 2^{αk}: D1 never touches the αk coordinates of D2, so their signs are unconstrained and every choice
+# has zero training risk.
+#
+# </details>
+#
+# **Q2.** What is the exact relation between the similarity and the errors of a minimiser f¹ with m
+# wrong D2 signs?
+#
+# <details><summary>Answer</summary>
+#
+# sim = 1 − 2m/k, MAE = 2m/k = 1 − sim, MSE = 4m/k = 2(1 − sim) and the 0/1 error m/k = (1 − sim)/2.
+#
+# </details>
+#
+# **Q3.** For which α can the theorem's hypothesis "similarity < α" hold at all?
+#
+# <details><summary>Answer</summary>
+#
+# Only for α > 1/3: the lowest possible similarity is 1 − 2α (every D2 sign wrong), and 1 − 2α < α needs
+# α > 1/3.
+#
+# </details>
+#
+# **Q4.** Is the proof's step "f¹ predicts 0 on all inputs of D2" true?
+#
+# <details><summary>Answer</summary>
+#
+# No, for no minimiser: f¹(e_i) has coordinate i equal to ±1, so f¹ predicts ±1 on e_i. Only the *other*
+# coordinates are 2σ(0) − 1 = 0.
+#
+# </details>
+#
+# **Q5.** How does the theorem connect to the feature criterion of the RL lessons?
+#
+# <details><summary>Answer</summary>
+#
+# The deployed network plays f¹ (fitted to the data up to its deployment), the online network f¹⁺²
+# (fitted to everything since), and the recent batch B is the data they are compared on. If a low
+# similarity there means f¹ predicts badly — in the toy it does, exactly — then deploying when sim(B) ≤
+# σ_f replaces a representation that has become bad.
+#
+# </details>
