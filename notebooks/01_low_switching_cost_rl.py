@@ -543,8 +543,10 @@ plt.show()
 #
 # What is Ĉ? For None, C_switch counts one switch per *update*, not per env step (section 1): Rainbow
 # updates every 4 env steps after a 20K-step warm-up, so over K env steps None costs (K − 20 000)/4.
-# The paper's tables mix conventions for Ĉ (per env step for GYMIC and MuJoCo, per update in the
-# released Atari code), so `metrics.rsi` takes Ĉ explicitly ([protocol §1](../docs/protocol.md)) and the results lesson shows both.
+# The paper's tables mix conventions for Ĉ (per env step, Ĉ = K − warm-up, for GYMIC and MuJoCo; per
+# update, the None run's own cost, for Atari, as the released Rainbow code counts it), so `metrics.rsi`
+# takes Ĉ explicitly and the results lesson shows both. The whole account, once:
+# [protocol §1, the cost convention](../docs/protocol.md#the-cost-convention).
 #
 # ### The paper's GYMIC row, recomputed
 #
@@ -595,7 +597,10 @@ for domain in NOLOG:
 
 # %% [markdown]
 # Only MuJoCo's FIX_1000 has ln(no-log) = log RSI (6.91): every MuJoCo task gives FIX_1000 the same
-# ratio, 1000 (None switches once per env step, FIX once per 1000).
+# ratio, 1000, because the MuJoCo row takes Ĉ = K − warm-up, one switch per env step, and FIX_1000
+# switches once per 1000 env steps. (Counted by Eq. 1, SAC's None switches once per burst of 50
+# updates, every 50 env steps, so with the measured None cost the ratio would be 20:
+# [the cost convention](../docs/protocol.md#the-cost-convention).)
 #
 # ### What σ_RSI does
 #
@@ -712,3 +717,58 @@ plt.show()
 #    switch more often on the same training run?
 # 9. In section 5, rerun the feature criterion with `sigma_f=0.98` and `check="periodic"` (the
 #    released Atari script's schedule). How do the cost and the trace change?
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** A Rainbow run has K env steps, a 20K-step warm-up and one update every 4 env steps. What does
+# None (FIX_1) cost, and why not K?
+#
+# <details><summary>Answer</summary>
+#
+# (K − 20,000) / 4 switches. Eq. 1 counts the steps at which the deployed policy *changed*: the initial
+# random deployment is not counted, nothing new exists to deploy during the warm-up, and a copy with no
+# update since the last one leaves θ_dep unchanged, so None costs one switch per update ([the cost
+# convention](../docs/protocol.md#the-cost-convention)).
+#
+# </details>
+#
+# **Q2.** Which network chooses the actions in the environment, including the exploratory ones?
+#
+# <details><summary>Answer</summary>
+#
+# Only the deployed network. The online network is trained and read by the criterion, but never acts; a
+# switch copies its parameters into the deployed one.
+#
+# </details>
+#
+# **Q3.** A criterion keeps its reward within the σ = 0.2 band of None's (R̂ > 0) and costs 1/1000 of Ĉ.
+# What is its RSI? And if its reward is 25% below None's?
+#
+# <details><summary>Answer</summary>
+#
+# ln 1000 = 6.91 (natural log). With the reward 25% below None's the indicator 1[R_J > 0.8 R̂] is 0, so
+# its RSI is 0, however few switches it made.
+#
+# </details>
+#
+# **Q4.** With R̂ = −20 and σ = 0.2, which rewards pass the reward test?
+#
+# <details><summary>Answer</summary>
+#
+# R_J > (1 − sign(R̂) σ) R̂ = (1 + 0.2)(−20) = −24: the sign makes the test mean "at most 20% worse" for
+# negative rewards too.
+#
+# </details>
+#
+# **Q5.** Why does every MuJoCo task give FIX_1000 a ratio of exactly 1000 in the paper's tables?
+#
+# <details><summary>Answer</summary>
+#
+# The MuJoCo row takes Ĉ = K − warm-up (one switch per env step) and FIX_1000 switches once per 1000 env
+# steps. Counted by Eq. 1, SAC's None switches once per burst of 50 updates, so with the measured None
+# cost the ratio would be 20.
+#
+# </details>
