@@ -20,7 +20,7 @@ simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
 
 import importlib
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 _MODULES = ("batch", "criteria", "envs", "metrics", "results", "runs")
 _NAMES = {"benchmark": "batch", "compare": "batch", "Config": "config", "make_config": "config",

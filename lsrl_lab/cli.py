@@ -22,7 +22,7 @@ import tempfile
 import textwrap
 from pathlib import Path
 
-from . import __version__
+from ._version import __version__
 
 DESCRIPTION = ("Train, compare and benchmark the switching criteria of 'A Benchmark for Low-Switching-Cost "
                "Reinforcement Learning', and place a criterion of your own among the shipped results.")

@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from . import __version__, criteria, plots
+from . import criteria, plots
+from ._version import __version__
 from .config import Config, make_config
 from .criteria.base import Criterion
 from .envs import canonical_env, domain_of

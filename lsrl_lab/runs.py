@@ -95,7 +95,7 @@ def versions(device=None) -> dict:
     import gymnasium
     import torch
 
-    from . import __version__
+    from ._version import __version__
     out = {"lsrl_lab": __version__, "torch": torch.__version__, "gymnasium": gymnasium.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
     # MuJoCo trajectories (HalfCheetah, Ant, Humanoid) drift between mujoco major versions: record it

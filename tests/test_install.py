@@ -112,3 +112,17 @@ def test_a_wheel_carries_the_results_and_the_license(tmp_path):
     metadata = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("METADATA"))).decode()
     assert "License-Expression: MIT" in metadata
     assert any(n.endswith("licenses/LICENSE") for n in names)
+
+
+def test_the_version_is_written_once_and_no_module_climbs_to_the_root_for_it():
+    import importlib.metadata
+    import re
+
+    import lsrl_lab
+    from lsrl_lab._version import __version__
+
+    assert lsrl_lab.__version__ == __version__ == importlib.metadata.version("lsrl_lab")
+    assert 'dynamic = ["version"]' in (ROOT / "pyproject.toml").read_text()
+    climbing = [p.name for p in (ROOT / "lsrl_lab").rglob("*.py")
+                if re.search(r"from \.+ import .*__version__", p.read_text())]
+    assert climbing == [], f"import __version__ from lsrl_lab._version instead: {climbing}"
