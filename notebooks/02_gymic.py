@@ -132,6 +132,25 @@ from lsrl_lab.envs.gymic import (FEATURE_NAMES, rollout, HOURS_PER_STEP, IV_DOSE
 # %matplotlib inline
 
 # %% [markdown]
+# ## Where this lesson ends: Fig. 1 from the shipped runs
+#
+# First the result. `plots.plot_comparison` draws the paper's Fig. 1 — the deployed policy's
+# evaluation return (top; mean ± std over seeds) and the switching cost on a log scale (bottom) — here
+# from the runs this repository ships (`results/gymic/`: the paper preset, six criteria × 3 seeds;
+# `results/README.md` says on which machine and when), whatever your budget; `lsrl-lab report
+# results/gymic` regenerates the same figure and tables from a clean clone. The rest of the lesson
+# builds up to it: the simulator (section 1), the runs (section 2), the same figure from your own runs
+# (section 3), and the RSI table and findings behind it (sections 4–6). Look for three things: all six
+# reward curves overlap, None's and Visitation's cost lines lie on top of each other, and the
+# other adaptive criteria switch orders of magnitude less. (The shipped R, over the last 10% of
+# training, runs from +13.36 under Feature to +14.34 under FIX: `results/README.md`.)
+
+# %%
+shipped, shipped_budget = course.shipped_runs("gymic")
+fig = plots.plot_comparison(shipped, title=f"Fig. 1 from the shipped runs ({shipped_budget})")
+plt.show()
+
+# %% [markdown]
 # ## 1. The simulator
 #
 # **What the paper used.** GYMIC ("gym-sepsis") is driven by neural networks trained on the MIMIC-III
@@ -335,7 +354,8 @@ print(f"this notebook trains {len(configs) if to_train else 0} + 1 runs, {total_
 # Now train. `lsrl_lab.compare` runs the configs `JOBS` at a time in separate processes and writes one
 # run folder per run (lesson 06 reads them back). The smoke run writes to a temporary folder; the full
 # run writes to `runs/lessons-gymic-paper/` and, if that folder already holds a complete set of runs
-# with exactly these configs (checked above), reuses them instead of training for an hour again.
+# with exactly these configs (checked above), reuses them instead of training them again (about 25
+# minutes at the paper budget, the figure of the run-time note above).
 
 # %%
 start = time.perf_counter()
@@ -353,19 +373,8 @@ for r in results:
 # %% [markdown]
 # ## 3. Fig. 1: reward and switching cost
 #
-# `plots.plot_comparison` draws the paper's Fig. 1: the deployed policy's evaluation return (top;
-# mean ± std over seeds) and the switching cost on a log scale (bottom). First from the runs this
-# repository ships (`results/gymic/`: the paper preset, six criteria × 3 seeds; `results/README.md`
-# says on which machine and when), whatever your budget; `lsrl-lab report results/gymic` regenerates
-# the same figure and tables from a clean clone.
-
-# %%
-shipped, shipped_budget = course.shipped_runs("gymic")
-fig = plots.plot_comparison(shipped, title=f"Fig. 1 from the shipped runs ({shipped_budget})")
-plt.show()
-
-# %% [markdown]
-# And the same figure from the runs this notebook just trained, at your budget. Under `smoke` they
+# The shipped runs' Fig. 1 opened this lesson. Here is the same figure from the runs this notebook
+# just trained, at your budget. Under `smoke` they
 # are 2K env steps with a 400-step warm-up: the reward curves are noise and the costs are those of
 # the smoke preset's small batches and FIX_100, so read nothing about the paper from them.
 
@@ -401,6 +410,22 @@ print(f"\nthe shipped runs ({shipped_budget}):")
 print(lsrl_lab.results.format_table(list(shipped_rows.values())))
 PAPER = {"feature": 9.63, "policy": 4.16, "info": 8.88, "visitation": 0.0, "fix": 6.91}
 print("\npaper's Table 1, GYMIC:", ", ".join(f"{c} {v}" for c, v in PAPER.items()))
+
+# %% [markdown]
+# **Why the shipped Policy row is not the paper's.** The largest gap between the two tables is Policy:
+# the shipped runs give Policy 9.30 against the paper's 4.16 (the "RSI (C=K)" column, the paper's
+# GYMIC convention; `results/gymic/report/gymic_table1.md`). It is a gap in cost, not in reward:
+# the shipped Policy runs cost 7.3 switches per run on average (± 4.0 over the 3 seeds), while the
+# paper's 4.16 is a ratio Ĉ/C = e^4.16 ≈ 64, i.e. about 1,250 switches with Ĉ = K − warm-up = 80,000.
+# These runs cannot say which is right, for two reasons (`results/README.md`, the GYMIC findings;
+# `docs/deviations.md`): the simulator is not the paper's (the original GYMIC is driven by models
+# trained on credentialed patient data, replaced here by a hand-specified one,
+# [`docs/gymic.md`](../docs/gymic.md)), and the
+# paper's own GYMIC configuration was not released. Policy's cost is also very sensitive to σ_p: at
+# σ_p = 0.25 instead of 0.5, two seeds at otherwise the shipped settings switched 485 and 150 times
+# (`results/README.md`). The verdict there is **not comparable: replaced simulator, unreleased
+# configuration** — a number to explain, not a finding that fails. The other rows agree closely:
+# FIX exactly (ln 1000), Feature and Info within 0.07.
 
 # %% [markdown]
 # ## 5. Replaying the feature criterion with other thresholds
@@ -560,3 +585,61 @@ print(f"4. Final rewards span {min(r['reward'] for r in s_row.values()):+.2f} ..
 # 7. **Silent-bug hunts** (`exercises/ex09_truncation_hunt`, `exercises/ex10_frame_stack_hunt`): two bugs
 #    that GYMIC's short, capped episodes make visible — you get only the symptoms, and build the
 #    measurement that finds each one.
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** Why does Visitation cost exactly as much as None on GYMIC?
+#
+# <details><summary>Answer</summary>
+#
+# The 184 stacked inputs are continuous and noisy, so almost every hashed (φ(x), a) is new; its count
+# reaches 1 — a trigger — at nearly every step, and the only limit is one switch per update. In the
+# shipped runs it costs 20,000 switches in every seed, None's cost, and the runs are identical to
+# None's.
+#
+# </details>
+#
+# **Q2.** Why is RSI's reward test easy to pass on GYMIC?
+#
+# <details><summary>Answer</summary>
+#
+# A random policy already averages about +13 and None about +14.3; a 20% band below None's reward is
+# about 3 points, wider than the gaps between criteria, so the costs decide the table.
+#
+# </details>
+#
+# **Q3.** The shipped runs give Policy an RSI (C=K) of 9.30 against the paper's 4.16. Does this show the
+# paper is wrong?
+#
+# <details><summary>Answer</summary>
+#
+# No. The verdict is "not comparable": the simulator is a replacement and the paper's GYMIC
+# configuration was not released. Policy's cost also depends strongly on σ_p (at σ_p = 0.25 two seeds
+# switched 485 and 150 times instead of 7.3 on average).
+#
+# </details>
+#
+# **Q4.** What does replaying a recorded sim(B) trace with another σ_f get right, and what does it get
+# wrong?
+#
+# <details><summary>Answer</summary>
+#
+# It finds exactly when the new σ_f would first have fired (the runs are identical until then). After
+# that it miscounts: a real switch would have reset sim(B) to 1, but the recorded trace never resets, so
+# the total count is unreliable; train with that σ_f to know it.
+#
+# </details>
+#
+# **Q5.** Why do the two RSI columns of the table differ by ln 4 = 1.39 for every criterion that passes
+# the reward test?
+#
+# <details><summary>Answer</summary>
+#
+# Ĉ = K − warm-up = 80,000 env steps against None's measured 20,000 switches (one per update, every 4
+# env steps): a factor of 4 inside the log for every criterion whose ratio exceeds 1 under both ([the
+# cost convention](../docs/protocol.md#the-cost-convention)).
+#
+# </details>
