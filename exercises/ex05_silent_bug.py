@@ -18,20 +18,21 @@
 # *Replace each `raise NotImplementedError(...)` with your code, then run the check below it.*
 
 # %% [markdown]
-# # Exercise 5 — A silent-bug hunt: a switching cost that looks right
+# # Exercise 5 — A silent-bug hunt: a run whose curves look fine
 #
-# **From the paper:** Algorithm 1 (the deployed policy acts, the online one learns, a switch copies one
-# into the other) and Eq. 1, the switching cost: the number of env steps at which the deployed policy changed.
-# **Wall time:** about 15 s (two short GYMIC runs).
+# **From the paper:** Algorithm 1 (the deployed policy acts, the online one learns, a switch sets
+# θ_dep ← θ_onl) and Eq. 1, the switching cost: the number of env steps at which the deployed policy changed.
+# **Wall time:** about 15 s (three short GYMIC runs).
 #
 # **Objectives**
-# 1. Build the measurement Eq. 1 asks for, instead of trusting the number a loop reports.
-# 2. Use it on a run whose logs look fine, and find what it exposes in code that runs without an error.
+# 1. Read a run's reward and switching-cost curves, and build the measurement Eq. 1 defines.
+# 2. Use it on a run whose curves look fine, and find what it exposes in code that runs without an error.
 # 3. Fix it completely: the check below tells a partial fix from a full one.
 #
 # The run below trains Rainbow on GYMIC under FIX_100 with a hand-written `deploy` (θ_dep ← θ_onl) in
-# place of the library's. It runs, its rewards are fine, and its switch log reports one switch per 100
-# env steps after the warm-up, as FIX_100 should. Is that its switching cost?
+# place of the library's. Look at its two curves first: the return of every training episode, and the
+# switching cost as the run's switch log counts it, next to what FIX_100 should give (one switch per 100
+# env steps once learning has started). Do they tell you anything is wrong?
 
 # %% tags=["parameters"]
 import os
@@ -61,7 +62,7 @@ def suspect_deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
 
 
 def run_with(deploy, watcher_factory=None, total_steps: int = TOTAL_STEPS):
-    """FIX_100 on GYMIC with the given deploy function; returns (switch log, the watcher or None)."""
+    """FIX_100 on GYMIC with the given deploy function; returns (the loop's result, the watcher or None)."""
     config = make_config(env="gymic", criterion="fix", preset="smoke", n=100, learning_starts=200,
                          total_steps=total_steps, eval_every=total_steps, eval_episodes=1)
     env, eval_env = make_env(config.env), make_env(config.env)
@@ -77,24 +78,36 @@ def run_with(deploy, watcher_factory=None, total_steps: int = TOTAL_STEPS):
                    eval_episodes=1, seed=config.seed)
     if watcher is not None:
         watcher.look()  # a change at the very last step is seen only after the loop
-    return out.switches, watcher
+    return out, watcher
 
 
-log, _ = run_with(suspect_deploy)
+out, _ = run_with(suspect_deploy)
+log = out.switches
+fig, (ax_r, ax_c) = plt.subplots(1, 2, figsize=(9, 2.6))
+ax_r.plot(out.episode_returns[:, 0], out.episode_returns[:, 1], ".-", lw=0.8)
+ax_r.axvline(200, color="grey", ls=":", lw=1)
+ax_r.set(xlabel="env step", ylabel="training episode return", title="rewards")
+steps = range(TOTAL_STEPS + 1)
+ax_c.step([0, *log.steps, TOTAL_STEPS], [0, *range(1, log.cost + 1), log.cost], where="post", label="switch log")
+ax_c.plot(steps, [max(0, k // 100 - 2) for k in steps], "k--", lw=1, label="FIX_100 from step 200")
+ax_c.set(xlabel="env step", ylabel="cumulative switching cost", title="switching cost")
+ax_c.legend(fontsize=8)
+plt.tight_layout()
+plt.show()
 print(f"the switch log: {log.cost} switches, at env steps {log.steps}")
 
 # %% [markdown]
 # ## 1. The measurement
 #
-# Eq. 1 does not count what the loop logs: it counts the env steps at which the deployed policy *changed*.
-# Write the two halves of a device that sees that: `snapshot(net)` records everything that makes up the
+# Both curves look as they should. But Eq. 1 does not count what the loop logs: it counts the env steps at
+# which the deployed policy *changed*, and nothing above measured that. Write the two halves of a device that sees that: `snapshot(net)` records everything that makes up the
 # network's function now, and `changed(before, net)` says whether the network differs from that record.
 
 # %%
 def snapshot(net: nn.Module):
     """A record of the network's whole state, unaffected by anything done to the network later."""
     # YOUR CODE HERE
-    raise NotImplementedError("Exercise: the state is more than the parameters, and a record must not move when the network does")
+    raise NotImplementedError("Exercise: a record of everything the output depends on, which stays as it is whatever is done to the network later; each failed check shows one more hint")
 
 
 def changed(before, net: nn.Module) -> bool:
@@ -153,7 +166,8 @@ class TimedWatcher(ChangeWatcher):
             self.steps.append(self.step)
 
 
-log, watcher = run_with(suspect_deploy, TimedWatcher)
+out, watcher = run_with(suspect_deploy, TimedWatcher)
+log = out.switches
 print(f"the switch log: {log.cost} switches; the deployed network changed at {watcher.changes} env steps")
 fig, ax = plt.subplots(figsize=(8, 1.8))
 ax.eventplot([watcher.steps, log.steps], lineoffsets=[1, 0], linelengths=0.8, colors=["C3", "C0"])
@@ -165,8 +179,8 @@ plt.show()
 #
 # If the two numbers differ, find out why before you change anything: when exactly does the deployed
 # network change (record the steps), what happens at those steps (the loop is in `lsrl_lab/loop.py`),
-# and what does `suspect_deploy` leave behind? `id`, `data_ptr()` and a look at both networks after a
-# switch will tell you.
+# and what state does `suspect_deploy` leave the two networks in? Look at both right after a switch, and
+# again a few updates later. The check in §3 gives one more hint with each failed try.
 
 # %% [markdown]
 # ## 3. The fix
@@ -177,27 +191,27 @@ plt.show()
 
 # %%
 def deploy(deployed: nn.Module, online: nn.Module) -> nn.Module:
-    """theta_dep <- theta_onl, the whole state, as a copy."""
+    """theta_dep <- theta_onl (Alg. 1, line 7); returns the network that acts from now on."""
     # YOUR CODE HERE
-    raise NotImplementedError("Exercise: copy values into the deployed network's own tensors, all of them")
+    raise NotImplementedError("Exercise: afterwards deployed computes what online computes now, and goes on doing so until the next deploy whatever happens to online; each failed check shows one more hint")
 
 
 # %%
 checks.check_silent_bug(deploy)
 
 # %%
-log, watcher = run_with(deploy, ChangeWatcher)
+out, watcher = run_with(deploy, ChangeWatcher)
+log = out.switches
 print(f"your deploy: the switch log says {log.cost} switches; the deployed network changed at "
       f"{watcher.changes} env steps")
 
 # %% [markdown]
 # ## Try this
 #
-# - Other ways to write the same bug: `return online`, or
-#   `deployed.load_state_dict(online.state_dict(), assign=True)`. Run `checks.check_silent_bug` on each
-#   and read its message.
-# - Why does `load_state_dict(online.state_dict())` without `assign=True` copy, although
-#   `state_dict()` returns tensors that share memory with `online`?
-# - With the bug, what would the reward curve of FIX_1000 look like compared with None? Which of the
-#   paper's conclusions would such a bug quietly overturn?
+# - Once your fix passes: write two more `deploy` functions that fail for the same reason as
+#   `suspect_deploy`, each in a different way, run `checks.check_silent_bug` on each and read its message.
+# - Compare your `deploy` with the library's (`RainbowAgent.deploy` in `lsrl_lab/agents/rainbow.py`):
+#   what does each do to the deployed network's tensors, and why does yours pass the check?
+# - With the bug, what would the reward curve of FIX_1000 look like next to None's and next to a correct
+#   FIX_1000? Which of the paper's conclusions would such a bug quietly overturn?
 

@@ -31,8 +31,11 @@
 #
 # Here is a small task and a learner. A policy walks along a chain of 5 states, starting at state 0: at
 # each step it moves one state right with probability 1/2 and stays otherwise, and earns a reward of 1.
-# Reaching state 4 ends the episode. Episodes are also cut after 6 steps. The data collector and the
-# learner below are written the way many RL codebases write them; the learner fits V(s) by repeated
+# Reaching state 4 ends the episode. Episodes are also cut after 6 steps, but that cap is not part of the
+# task: it is a time limit on how long the collector plays (as the benchmark's caps are: Atari's 108K frames
+# and MuJoCo's 1,000 steps limit a run, not the game), so the values wanted are those of the chain itself,
+# where only state 4 ends an episode and a state's value does not depend on how long the episode has
+# lasted. The data collector and the learner below are written the way many RL codebases write them; the learner fits V(s) by repeated
 # one-step TD backups over the collected transitions, with γ = 0.9, and it converges smoothly.
 
 # %% tags=["parameters"]
@@ -129,9 +132,9 @@ print("gap:      ", (learned - exact).round(3))
 # ## 2. The hunt
 #
 # The learner has plenty of data and has converged, so the gap is not noise. Find where it comes from:
-# look at what `collect` records at the step an episode ends, and at what the targets do with each
-# field. Measure before you edit: for instance, fit the values again from only the transitions of
-# episodes that terminated, or only of those that were cut, and compare both with `exact`.
+# look at what `collect` records at each step, and at what the targets do with each field. Measure before
+# you edit: which states are off, by how much, and which of their transitions differ from the others? The
+# check in §3 gives one more hint with each failed try.
 
 # %%
 ended_by_cap = data["truncated"]
@@ -148,7 +151,7 @@ print(f"{int(data['terminated'].sum()):,} transitions end an episode at state {N
 def td_targets(rewards, next_states, final_states, terminated, truncated, values, gamma):
     """One-step TD targets that converge to the exact values."""
     # YOUR CODE HERE
-    raise NotImplementedError("Exercise: only one of the two flags means \"no future\"; and after an auto-reset next_states is not where the transition went")
+    raise NotImplementedError("Exercise: targets whose fixed point is the exact values of the task; each failed check shows one more hint")
 
 
 # %%

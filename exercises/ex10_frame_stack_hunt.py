@@ -111,7 +111,8 @@ print(f"of the rows that differ from what the agent saw, {np.mean(leaks[differ])
 # ## 2. The hunt
 #
 # Look at the leaky rows: at which step of their episode are they, and which episode do their extra entries
-# come from? Then read `stacks_as_written` again with those rows in mind.
+# come from? Are the leaky rows the only ones that differ from what the agent saw? Then read
+# `stacks_as_written` again with those rows in mind. The check in §3 gives one more hint with each failed try.
 #
 # ## 3. The fix
 #
@@ -120,9 +121,9 @@ print(f"of the rows that differ from what the agent saw, {np.mean(leaks[differ])
 
 # %%
 def stack_frames(frames: np.ndarray, episode_starts: np.ndarray, k: int) -> np.ndarray:
-    """(T, k, ...) stacks that never reach past their episode's first frame."""
+    """(T, k, ...) stacks: for each stored step, what FrameStack gave the agent at that step."""
     # YOUR CODE HERE
-    raise NotImplementedError("Exercise: an episode starts *at* the step whose flag is set; a stack takes nothing from before that step")
+    raise NotImplementedError("Exercise: row t is exactly what FrameStack gave the agent at step t; each failed check shows one more hint")
 
 
 # %%

@@ -11,7 +11,9 @@ raises AssertionError naming the failing input, the expected value and the value
 the first differing entry and its two values), with an invariant the answer breaks where one applies
 (a probability mass that is not 1, a negative KL, ...). No answer makes a check crash: whatever the
 student's code raises or returns, the failure is the check's own message. A stub that still raises
-NotImplementedError fails with "... is not implemented yet". The checks call the library (criteria,
+NotImplementedError fails with "... is not implemented yet". A failure is a `CheckFailure` (an
+AssertionError) whose notebook traceback is its message alone, plus the student's own frames when their code
+raised. The hunts' checks (ex05, ex09, ex10) reveal one more of their HUNT_HINTS with each failed try. The checks call the library (criteria,
 metrics, hashing, agents) for the expected values; they never print the reference's code.
 
 Each check carries a catalogue of known mistakes, `MISTAKES[check name]` (see "known mistakes" below):
@@ -68,7 +70,7 @@ from .metrics import rsi as _ref_rsi
 __all__ = ["compare", "plugged_in", "check_fix", "check_feature_similarity", "check_feature_criterion", "check_rsi",
            "check_visitation", "check_info", "check_silent_bug", "check_c51_projection", "check_tanh_log_prob",
            "check_gaussian_kl", "check_exact_values", "check_td_targets", "check_change_detector",
-           "check_frame_stacks", "check_leak_detector", "MISTAKES"]
+           "check_frame_stacks", "check_leak_detector", "MISTAKES", "HUNT_HINTS", "CheckFailure"]
 
 
 # --- shared machinery -------------------------------------------------------------------------------
@@ -110,6 +112,24 @@ def _difference(want: np.ndarray, got: np.ndarray, rel_tol: float, abs_tol: floa
             f"({int(bad.sum())} of {bad.size} entries differ)")
 
 
+class CheckFailure(AssertionError):
+    """A check's failure: an AssertionError whose message says it all. In a notebook, IPython shows what
+    `_render_traceback_` returns instead of a traceback: the message, and when the student's own code raised,
+    its frames only (no frame of the checker)."""
+
+    def _render_traceback_(self) -> list[str]:
+        lines = str(self).splitlines()
+        cause = self.__cause__
+        if cause is not None and not isinstance(cause, AssertionError) and cause.__traceback__ is not None:
+            import traceback
+            frames = [f for f in traceback.extract_tb(cause.__traceback__) if f.filename != __file__][-4:]
+            if frames:
+                lines += ["", "where your code raised it:"]
+                lines += [line for entry in traceback.format_list(frames) for line in entry.rstrip().splitlines()]
+                lines += [f"{type(cause).__name__}: {cause}"]
+        return lines
+
+
 class _Run:
     """One check's cases: its generator, its counter, and the messages it fails with."""
 
@@ -131,10 +151,10 @@ class _Run:
             return fn(*args, **kwargs)
         except NotImplementedError as e:
             detail = f" ({e})" if str(e) else ""
-            raise AssertionError(f"✗ {self.label}: {_name(fn)} is not implemented yet{detail}") from None
+            raise CheckFailure(f"✗ {self.label}: {_name(fn)} is not implemented yet{detail}") from None
         except Exception as e:  # the student's own bug: report it against the input that caused it
             what = what() if callable(what) else what
-            raise AssertionError(f"✗ {self.label}: {what} raised {type(e).__name__}: {e}"
+            raise CheckFailure(f"✗ {self.label}: {what} raised {type(e).__name__}: {e}"
                                  f"{self._where()}") from e
 
     def fail(self, what, expected, got, why: str = ""):
@@ -143,7 +163,7 @@ class _Run:
         def show(v):
             return v if isinstance(v, str) else _short(v)
         note = f"\n  hint: {why}" if why else ""
-        raise AssertionError(f"✗ {self.label}: {what}\n  expected {show(expected)}\n  got      {show(got)}"
+        raise CheckFailure(f"✗ {self.label}: {what}\n  expected {show(expected)}\n  got      {show(got)}"
                              f"{note}{self._where()}")
 
     @contextlib.contextmanager
@@ -358,7 +378,53 @@ def _judged(check, arguments: dict, catalogue: dict):
     if hint is None:
         raise record.first
     head, sep, tail = message.partition("\n  (replay")
-    raise AssertionError(f"{head}\n  known mistake: {hint}{sep}{tail}") from record.first.__cause__
+    raise CheckFailure(f"{head}\n  known mistake: {hint}{sep}{tail}") from record.first.__cause__
+
+
+# --- the hunts' hints (ex05, ex09, ex10) ------------------------------------------------------------------
+# A silent-bug hunt must not name its bug before the student has looked: the fix stubs' own hints say only what
+# a right answer does, and each failed try of a hunt's check (not a stub's "not implemented yet") reveals one
+# more hint of HUNT_HINTS[check name], from a question that points where to look to the fix itself.
+
+HUNT_HINTS: dict[str, list[str]] = {
+    "check_change_detector": [
+        "list what net.state_dict() holds for a network with BatchNorm: is it only the parameters?",
+        "take your record, change the network in place, and look at your record again: did it move with the "
+        "network? (t.data_ptr() says whether two tensors share memory)",
+        "record every tensor of state_dict() with .detach().clone(), and compare with torch.equal, not a tolerance",
+    ],
+    "check_silent_bug": [
+        "after your deploy, take one optimiser step on online and compare deployed with what it was just before",
+        "after a deploy, compare p.data_ptr() of each deployed parameter with online's: two networks that share "
+        "their tensors are one network",
+        "copy the values into the deployed network's own tensors, buffers included (t.copy_ under torch.no_grad(), "
+        "or deployed.load_state_dict(online.state_dict()))",
+    ],
+    "check_td_targets": [
+        "of the two flags, which one says that the task has no future after this transition? The step cap is a "
+        "time limit of the collector, not part of the task",
+        "at the last step of an episode the env has reset itself, so next_states holds the next episode's first "
+        "state: which field says where the transition really went?",
+        "bootstrap from values[final_states], everywhere except where terminated is set",
+    ],
+    "check_frame_stacks": [
+        "print your stacks of an episode's first 4 steps next to what FrameStack gives: which entries differ?",
+        "which step does episode_starts[t] mark: the first step of a new episode, or the last of the old one?",
+        "move the episode's start to t when episode_starts[t] is set, before row t is filled",
+    ],
+}
+"""check name -> the hints its failures reveal, one more per failed try."""
+_hints_shown: dict[str, int] = {}
+
+
+def _next_hints(name: str, message: str) -> str:
+    """The hints a failed try of a hunt's check reveals: one more than the last failure did."""
+    ladder = HUNT_HINTS.get(name)
+    if not ladder or _replaying is not None or "is not implemented yet" in message or "internal error" in message:
+        return ""
+    shown = _hints_shown[name] = min(_hints_shown.get(name, 0) + 1, len(ladder))
+    more = " (the next failed try shows one more)" if shown < len(ladder) else ""
+    return f"\n  hunt hints{more}:" + "".join(f"\n    {i + 1}. {hint}" for i, hint in enumerate(ladder[:shown]))
 
 
 class _WrongCall(TypeError):
@@ -379,10 +445,15 @@ def _catalogued(check):
             arguments["seed"] = _fresh_seed()
         try:
             return _judged(check, arguments, MISTAKES.get(check.__name__, {}))
-        except (AssertionError, _WrongCall):
+        except AssertionError as failure:
+            hints = _next_hints(check.__name__, str(failure))
+            if not hints:
+                raise
+            raise CheckFailure(f"{failure}{hints}") from failure.__cause__
+        except _WrongCall:
             raise
         except Exception as error:  # a bug of the checker, not of the answer: say so, in one message
-            raise AssertionError(f"✗ {check.__name__}: internal error of the check, not of your answer "
+            raise CheckFailure(f"✗ {check.__name__}: internal error of the check, not of your answer "
                                  f"({type(error).__name__}: {error}); please report it with seed="
                                  f"{arguments['seed']}") from error
     return wrapper
