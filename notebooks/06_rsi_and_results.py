@@ -189,11 +189,12 @@ row = {r["criterion"]: r for r in rows}
 table_input = {"gymic": {c: (row[c]["reward"], row[c]["cost"]) for c in CRITERIA}}   # {task: {criterion: (R, C)}}
 
 # %% [markdown]
-# ## 2. Which Ĉ? The two conventions of [protocol §1](../docs/protocol.md)
+# ## 2. Which Ĉ? The two conventions of [protocol §1](../docs/protocol.md#the-cost-convention)
 #
 # Eq. 2 needs the reference cost Ĉ of unconstrained RL. The paper's footnote says it uses Ĉ "instead
 # of K since some RL algorithm may not update the policy every timestep" — but its tables do not all
-# use the same Ĉ ([protocol §1](../docs/protocol.md), from the authors' released code):
+# use the same Ĉ ([protocol §1, the cost convention](../docs/protocol.md#the-cost-convention): from the
+# tables' FIX_1000 entries and the authors' released code):
 #
 # * **GYMIC and MuJoCo: Ĉ counted per env step** (K, after the warm-up);
 # * **Atari (the released Rainbow code): Ĉ counted per update**, i.e. the cost a None run actually has.
@@ -391,9 +392,9 @@ print("pairs NOT significantly different (p >= 0.05):", same or "none",
 #
 # Everything so far read GYMIC. The repository ships three domains: `results/gymic/` (the paper's
 # protocol, complete), and the *reduced* MuJoCo and Atari runs of `results/mujoco/` and `results/atari/`
-# (preset `quick`: 100K env or agent steps on two tasks or games, against the paper's 1M MuJoCo and
+# (preset `quick`: 100K env or agent steps on two tasks or games, against the paper's 1.5M MuJoCo and
 # 3M Atari steps on 6 tasks and 56 games). Every print below names the runs it read, and Table 1
-# averages only over tasks that hold every criterion (every shipped task does).
+# averages only over tasks that hold every criterion (the `Table 1 leaves out` line names any other).
 # `results/README.md` turns these prints into a verdict per finding — holds, does not hold, or cannot
 # be judged at this budget — with the reason.
 #
@@ -488,6 +489,47 @@ for domain, (runs, d) in shipped.items():
         print(f"   pairs with no significant cost difference (p >= 0.05): {', '.join(same) or 'none'}")
     else:
         print("   t-tests: not yet (a criterion has fewer than 2 runs)")
+
+# %% [markdown]
+# **Reading the Atari line.** The criterion named best on Atari is not the one that learned best. The
+# cell below prints, per shipped Atari game, each criterion's R and switching cost, the reward test's
+# threshold, and the RSI that follows.
+
+# %%
+for game, runs in (lsrl_lab.results.group_by_env(shipped["atari"][0]).items() if "atari" in shipped else []):
+    by_row = {}
+    for r in runs:
+        by_row.setdefault(lsrl_lab.results.row_of(r), []).append(r)
+    if "none" not in by_row:
+        continue
+    r_hat = float(np.mean([r.final_reward for r in by_row["none"]]))
+    c_hat = float(np.mean([r.switching_cost for r in by_row["none"]]))
+    bar = (1 - np.sign(r_hat) * 0.2) * r_hat
+    print(f"{game.partition(':')[2]}: None R {r_hat:.2f}, cost {c_hat:,.0f}; the reward test asks R > {bar:.2f}")
+    for c, rs in by_row.items():
+        R, C = float(np.mean([r.final_reward for r in rs])), float(np.mean([r.switching_cost for r in rs]))
+        passes = R > bar
+        rsi = np.log(max(c_hat / max(C, 1.0), 1.0)) if passes else 0.0
+        print(f"   {c:<11} R {R:>6.2f}  cost {C:>8,.0f}  passes {str(passes):<5}  "
+              f"RSI = ln(max({c_hat:,.0f} / max({C:,.0f}, 1), 1)) = {rsi:.2f}")
+
+# %% [markdown]
+# Two features of Eq. 2 produce the Atari line, and neither says anything about learning. **The
+# reward test is passed trivially on Pong**: at 100K agent steps no criterion wins a point, None
+# included, so every run ends at R = −21 and clears the threshold (1 + 0.2)(−21) = −25.2; Pong's RSI
+# then ranks costs only (`results/README.md`, "What R can and cannot say at this budget"). **RSI's
+# zero-cost floor**: both costs are floored at one switch before the ratio is taken
+# ([`docs/rsi.md`](../docs/rsi.md)), so a criterion that never switches scores ln Ĉ, exactly as one
+# that switched once. On Pong, Feature deployed 1 time in 100K agent steps and the text-form ablation
+# `info-text` never (its deployed network is still the random initialisation), and both score
+# ln(22,500 / 1) = 10.02 against None's 22,500 switches; Info in the authors' form switched 426 times
+# on Pong and scores ln(22,500 / 426) = 3.97. So the criterion printed best on Atari is the one that
+# (almost) never deployed, rewarded for that by a reward test that every policy passes; it is a
+# statement about switching behaviour, not the paper's finding that Feature keeps reward at a low
+# cost. Where the Breakout runs enter the average (Table 1 averages only over games that hold every
+# criterion, and the `atari` line above says which did), the reward test there is real: Feature's
+# 12 switches fail it (R 2.67 against 0.8 × 6.0 = 4.8, `results/README.md`). The paper's Atari reward
+# findings need its 3M agent steps (`results/README.md`).
 
 # %% [markdown]
 # ### Raw scores or human-normalised? The Atari reward test
@@ -586,3 +628,55 @@ if LAB_SEEDS:
     print(placed.text)
 else:
     print("smoke budget: planned only (run with LSRL_BUDGET=quick to train it for seed 0 and see its RSI)")
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** Under which Ĉ does None itself score ln 4 on GYMIC, and what does it score under the other?
+#
+# <details><summary>Answer</summary>
+#
+# Under Ĉ = K − warm-up (80,000 against None's 20,000 switches) None scores ln 4 = 1.39; under Ĉ = the
+# None run's measured cost it scores 0 ([the cost convention](../docs/protocol.md#the-cost-convention)).
+#
+# </details>
+#
+# **Q2.** Why compare rankings, not values, across the rows of the paper's Table 1?
+#
+# <details><summary>Answer</summary>
+#
+# The rows use different Ĉ conventions: GYMIC and MuJoCo Ĉ = K − warm-up, Atari the None run's cost.
+# Switching convention shifts a row by ln 4 (Rainbow) or ln 50 (SAC) for every criterion that improves
+# on None, which leaves the ranking within a row unchanged but not the values across rows.
+#
+# </details>
+#
+# **Q3.** What happens to the shipped GYMIC RSIs at σ_RSI = 0, and why?
+#
+# <details><summary>Answer</summary>
+#
+# Feature, Info and Policy drop to 0 because their R is below None's, and at σ = 0 a criterion must beat
+# None; FIX keeps its RSI because its R is above None's.
+#
+# </details>
+#
+# **Q4.** Why does a criterion that (almost) never switched get the best Atari RSI in the shipped runs?
+#
+# <details><summary>Answer</summary>
+#
+# Two features of Eq. 2: on Pong every run, None included, ends at R = −21, so the reward test is passed
+# trivially; and costs are floored at one switch, so 0 and 1 switches both score ln(22,500) = 10.02. The
+# top of the Atari row ranks switching behaviour, not learning.
+#
+# </details>
+#
+# **Q5.** Why can the Welch t-test not separate Policy and Feature on the shipped GYMIC runs?
+#
+# <details><summary>Answer</summary>
+#
+# Three seeds per criterion give the test little power, and the two differ by a few switches (7.3 ± 4.0
+# against 5.7 ± 0.9): p = 0.62 (`results/README.md`).
+#
+# </details>
