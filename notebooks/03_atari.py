@@ -129,7 +129,7 @@ else:
 print(f"budget {BUDGET!r}:", f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
       f" jobs {JOBS}, {INFO_EPISODES} Pong episodes in section 3.5;",
       "about 60-90 s on a quiet 2-core CPU (quick: about 15 s more)" if LSRL_SMOKE else
-      "about 28-31 h on a 2-core CPU: 3M agent steps per run, ~14 h of one core each "
+      "about 33-36 h on a 2-core CPU: 3M agent steps per run, ~16.4 h of one core each "
       "(section 3.1 prints an estimate for this machine before training)")
 
 # %%
@@ -973,7 +973,7 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
 #   (`lsrl_lab.compare(..., resume=True)`), so after an interruption you rerun the same command. A
 #   run writes its folder only when it completes (atomically), and saves its whole state every 100K
 #   agent steps (`docs/checkpoints.md`), so an interrupted *run* continues from its newest checkpoint
-#   and loses at most those 100K steps (about half an hour here), not its ~13 h.
+#   and loses at most those 100K steps (about half an hour here), not its ~16.4 h.
 # * `--shard K/N` trains only every N-th run of the list, starting at the K-th: N machines sharing one
 #   results folder each take a slice (a Slurm array job without Ray: job K runs shard K/N). `--envs Pong,Breakout` restricts it to some games, `--criteria`
 #   and `--seeds` to some criteria and seeds, and `--dry-run` lists the runs still to do.
@@ -1062,13 +1062,16 @@ plt.show()
 fig = plots.plot_grid(shipped, ncols=4, title=f"Fig. 4 from the shipped runs ({shipped_budget})")
 plt.show()
 print(lsrl_lab.reporting.task_table(shipped))
+walls_h = sorted(r.wall_time / 3600 for r in shipped)
+print(f"wall time of the {len(walls_h)} shipped runs (summary.json): {walls_h[0]:.1f}-{walls_h[-1]:.1f} h each, "
+      f"median {np.median(walls_h):.1f} h, on a shared 2-core VM (not speed figures: results/README.md)")
 
 # %% [markdown]
 # These are the runs this repository ships (`results/atari/`: the reduced benchmark, 100K agent steps
 # per run where the paper runs 3M; `results/README.md` says which runs are in, on which machine and
-# when). The first line says which criteria each game holds: all six on Pong and on Breakout (an
-# Atari run takes about an hour on one core; a criterion missing from a panel would be one not run
-# yet). `lsrl-lab report results/atari` regenerates these figures and tables
+# when). The first line says which criteria each game holds (a criterion missing from a panel would
+# be one not run yet; the last line prints how long each shipped run took, from the wall time its
+# `summary.json` records). `lsrl-lab report results/atari` regenerates these figures and tables
 # from a clean clone. At 100K agent steps Rainbow is at the very start of learning on Pong, so the
 # reward curves show how little 90K steps of learning buy; the costs already show each criterion's
 # mechanics (None one switch per update, i.e. per 4 agent steps after the warm-up).
@@ -1146,3 +1149,58 @@ print(lsrl_lab.results.format_domain_table(lsrl_lab.results.summarize_domain(loa
 #    5.4's calls on `lsrl_lab.runs.load_runs("../runs/atari-smoke")`. Then explain why a Breakout smoke
 #    run takes 8 times as long as a Pong one (hint: section 1.6, and what an untrained greedy policy
 #    does in the evaluation env after its first life loss).
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** Why does the preprocessing take the max over the last two frames of each action repeat?
+#
+# <details><summary>Answer</summary>
+#
+# Flicker: the Atari 2600 could draw only a few sprites per scan line, so many games draw some objects
+# on even frames and others on odd ones; the max over two frames shows all of them.
+#
+# </details>
+#
+# **Q2.** Why is a lost life terminal in the training env but not in the evaluation env?
+#
+# <details><summary>Answer</summary>
+#
+# It is DQN's trick, kept here: in training a lost life ends the agent's episode (`terminated=True`, so
+# the agent does not bootstrap across it) but not the game; evaluation plays and scores full games (with
+# FIRE after a lost life in the games that need it, so that a greedy policy cannot stall until the frame
+# cap).
+#
+# </details>
+#
+# **Q3.** Why does the replay store each frame once instead of storing the stacks x and x′?
+#
+# <details><summary>Answer</summary>
+#
+# A 1M-transition replay of stacked observations would need about 56 GB; storing each uint8 frame once
+# and rebuilding the stacks when a batch is drawn needs about 7.1 GB.
+#
+# </details>
+#
+# **Q4.** Why does Info in the paper text's form never deploy on Pong?
+#
+# <details><summary>Answer</summary>
+#
+# λ_min(I + Σψψᵀ) of a timestep's 33 × 33 matrix stays exactly λ = 1 until the ψ met at that timestep
+# span all 33 directions. The deployed policy is deterministic and never replaced, so the states met at
+# one timestep do not vary enough, the doubling never comes, and nothing is deployed.
+#
+# </details>
+#
+# **Q5.** What dominates the cost of a paper-preset Atari run on a CPU, and about how long is one run on
+# the course's machine?
+#
+# <details><summary>Answer</summary>
+#
+# The gradient updates: one every 4 agent steps, each costing as much as a few dozen agent steps of env
+# and acting (about 90% of a run). From the bench's figures, ≈ 16.4 h of one core per run (Policy's
+# checks make it ≈ 25.5 h).
+#
+# </details>
