@@ -24,7 +24,10 @@ myst_heading_anchors = 4
 # run folders that exist only after a training (../runs/...) resolve to nothing and are plain text.
 suppress_warnings = ["myst.xref_missing", "myst.header"]
 
+# tools/build_site.py executes the notebooks first, one per core, into a jupyter-cache, and sets "cache":
+# MyST-NB then takes the outputs from there. A bare sphinx-build executes each notebook itself ("force").
 nb_execution_mode = os.environ.get("LSRL_SITE_EXECUTE", "force")
+nb_execution_cache_path = os.environ.get("LSRL_SITE_CACHE", "")
 nb_execution_timeout = int(os.environ.get("LSRL_SITE_TIMEOUT", "900"))   # per notebook, seconds
 nb_execution_allow_errors = True        # judged by tools/build_site.py's check_outputs
 nb_execution_show_tb = True

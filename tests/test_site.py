@@ -22,7 +22,7 @@ import build_site  # noqa: E402
 
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
 EXERCISES = sorted(p.stem for p in (ROOT / "exercises").glob("*.ipynb"))
-DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md") if p.stem != "instructors")   # not for students
+DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md") if p.stem not in ("instructors", "answers"))  # not for students
 REPORTS = sorted((ROOT / "results").glob("*/report"))
 IMG = re.compile(r'<img[^>]*\ssrc="([^"]+)"')
 
@@ -30,8 +30,9 @@ IMG = re.compile(r'<img[^>]*\ssrc="([^"]+)"')
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     out = tmp_path_factory.mktemp("site") / "html"
-    seconds = build_site.build(out, "smoke")
-    print(f"\nbuilt the site in {seconds:.0f} s into {out}")
+    seconds, per_notebook = build_site.build(out, "smoke")
+    print(f"\nbuilt the site in {seconds:.0f} s into {out}; each notebook's execution (s): "
+          + ", ".join(f"{name} {took:.0f}" for name, took in sorted(per_notebook.items(), key=lambda i: -i[1])))
     return out
 
 
@@ -74,7 +75,8 @@ def test_every_exercise_and_docs_page_is_a_page_and_no_solution_is(site):
     leaked = sorted(p.relative_to(site).as_posix() for p in site.rglob("*") if p.is_file() and p.suffix in
                     (".py", ".ipynb") and p.read_bytes() in solutions)
     assert not (site / "solutions").exists() and not leaked, f"solutions reached the site: {leaked}"
-    assert not (site / "docs" / "instructors.html").exists(), "docs/instructors.md is for instructors, not the site"
+    for name in ("instructors", "answers"):
+        assert not (site / "docs" / f"{name}.html").exists(), f"docs/{name}.md is for instructors, not the site"
 
 
 def test_the_shipped_results_page_holds_every_report_figure_and_table(site):
