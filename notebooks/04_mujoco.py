@@ -63,8 +63,9 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # seed: six runs of ≈ 9 s and a shorter seventh; measured under nbmake: 68–74 s with at most one
 # other busy process on the machine, 96–107 s while two other jobs ran). `paper`, an explicit opt-in, runs
 # the paper's protocol — six tasks × six criteria × three seeds = 108 runs of 1.5M env steps — and
-# that takes **days**: one run costs 2.3–3.6 hours of one core on this machine (measured: 2.5 h on a
-# quiet machine, more under load; section 5), so 108 runs two at a time take 5–8 days. Section 3.1 prints the figure for
+# that takes **days**: one run costs 2.3–3.2 hours of one core on this machine (2.3 h as the compute
+# bound on a quiet machine, up to 3.2 h under load; section 5 gives the measurements), so 108 runs two
+# at a time take 5–7 days. Section 3.1 prints the figure for
 # your machine before anything long starts. Finished runs are kept in `runs/lessons-mujoco-paper/`
 # (git-ignored) and reused on a rerun, so the work can be spread over many sessions, or done with
 # the command line of section 5 and only drawn here.
@@ -423,14 +424,15 @@ with torch.no_grad():
 print(f"{f'after {agent.updates} updates:':<18} delta = mean KL = {policy_crit.statistic(states):.4f} nats "
       f"(by hand from gaussian_kl: {float(per_dim.mean()):.4f}; per dimension {per_dim.mean(0).numpy().round(4)}), "
       f"sim(B) = {feature_crit.statistic(states):.4f}")
+print(f"{'':<18} delta is {policy_crit.statistic(states) / policy_crit.sigma_p:.0%} of sigma_p = {policy_crit.sigma_p}")
 agent.deploy()
 print(f"{'after deploy():':<18} delta = {policy_crit.statistic(states):.4f}, "
       f"sim(B) = {feature_crit.statistic(states):.4f}")
 
 # %% [markdown]
-# After two bursts (100 updates) the actor's output has barely moved — δ is a few hundredths of a
-# nat, far from 1.5 — while its hidden features have turned a lot (a mean cosine well below σ_f =
-# 0.90). Early in training Adam's steps of lr = 10⁻³ are large beside the initial weights of a
+# After two bursts (100 updates) the actor's output has barely moved — δ is about a tenth of
+# σ_p = 1.5 (the printed fraction; one action dimension carries most of it) — while its hidden
+# features have turned a lot (a mean cosine well below σ_f = 0.90). Early in training Adam's steps of lr = 10⁻³ are large beside the initial weights of a
 # 256-unit layer, so the features rotate fast, and much of that rotation does not reach the Gaussian's
 # mean and spread. On SAC the two criteria therefore behave very differently from the start of
 # learning; section 3 shows it over a run.
@@ -637,7 +639,8 @@ show("info", r, f"{len(growth)} checks, {int(np.isinf(growth).sum())} of them on
 #
 # * **None** is FIX_1 in env steps but costs one switch per *burst*: after a burst the deployed actor
 #   is refreshed once, and the next 49 "deploys" copy identical parameters, which Eq. 1 does not count.
-#   A paper run therefore costs None (1.5M − 10K)/50 = 29 800 switches, not 1.5M.
+#   A paper run therefore costs None (1.5M − 10K)/50 = 29 800 switches, not 1.5M
+#   ([the cost convention](../docs/protocol.md#the-cost-convention)).
 # * **FIX_n** switches at multiples of n (here the smoke preset's n = 100; the paper's FIX_1000 costs
 #   1 490 switches in a paper run).
 # * **Policy** checks every 32 env steps; whether it ever switches depends on how fast the KL grows
@@ -706,7 +709,8 @@ print(f"replaying sigma_p = {LOW_SIGMA_P} on the sigma_p = {mech_default.criteri
 # `summarize` averages R (the mean evaluation return over the last 10% of training) and C (the final
 # switching cost) over seeds, per task, and computes RSI (Eq. 2, σ = 0.2) with two references: Ĉ =
 # the measured cost of the None run (the library's default) and Ĉ = K − warm-up, the paper's MuJoCo
-# convention ("RSI (C=K)"; FIX_1000's RSI of 6.91 = ln 1000 in Table 1 is that convention). With
+# convention ("RSI (C=K)"; FIX_1000's RSI of 6.91 = ln 1000 in Table 1 is that convention; the whole
+# account: [protocol §1, the cost convention](../docs/protocol.md#the-cost-convention)). With
 # `LSRL_SMOKE=1` the rewards of 2 000-step runs mean nothing; the costs already show the ordering.
 
 # %%
@@ -755,10 +759,30 @@ plt.show()
 print(lsrl_lab.reporting.task_table(shipped))
 print("\nHow much each criterion's evaluation curve moves between evaluations (protocol §5; the paper judges "
       "this by eye):\n" + lsrl_lab.reporting.fluctuation_table(shipped))
+print("\nThe Policy runs' switches, and the largest KL delta their trace reached after the last one:")
+for r in sorted((r for r in shipped if r.config.criterion == "policy"), key=lambda r: (r.config.env, r.config.seed)):
+    after = r.trace[r.trace[:, 0] > (r.switch_steps[-1] if r.switching_cost else 0)]
+    print(f"  {r.config.env.partition(':')[2]:<12} seed {r.config.seed}: {r.switching_cost:>4} switches, the last at "
+          f"env step {int(r.switch_steps[-1]) if r.switching_cost else '-'}; max delta after it "
+          f"{after[:, 1].max():.2f} nats (sigma_p = {r.config.criterion_params['sigma_p']}); R {r.final_reward:,.1f}")
+
+# %% [markdown]
+# **Why Policy stalls on HalfCheetah.** The paper calls the policy criterion "the most unstable
+# training"; the shipped runs show the opposite failure. On HalfCheetah Policy deploys 1–4 times, all
+# before 15.6K env steps (the last lines above), and then never again: after its last switch the KL δ
+# between the online and the deployed actor climbs to about 1.4 nats and stays below σ_p = 1.5 for
+# the remaining ~85K env steps, so the deployed actor stays at its early level (R 1,106 and −0.4 for
+# the two seeds against None's 6,367; fluctuation 0.10 of None's, `results/README.md`). Nothing in
+# the rule forces a deployment, and every transition comes from the deployed actor, so a threshold
+# the drift does not reach freezes the behaviour: section 3.4 showed that 1,500 updates move the
+# actor by well under 1.5 nats. On Hopper, where δ crosses 1.5 about a hundred times, Policy keeps
+# deploying and its fluctuation is 0.57 of None's. So at this budget Policy stalls rather than
+# oscillates; whether a paper-length run (1.5M env steps) lets δ reach σ_p again is open here
+# (exercise 3 varies σ_p).
 
 # %% [markdown]
 # At 100K env steps (a fifteenth of a paper run, 95K of them learning) the reward curves are the
-# start of learning and the costs are those of 1,900 updates. Whatever the budget, None's cost is
+# start of learning and the costs are those of 1,900 bursts of 50 updates. Whatever the budget, None's cost is
 # one switch per 50 env steps after the warm-up and FIX_n's a staircase below it. The fluctuation is
 # in return units, so a run that learns less also moves less: read it next to R, not alone.
 #
@@ -822,7 +846,7 @@ if LSRL_SMOKE:
 # * The slice of section 3.1 gave 5.4–6.3 ms per env step on Hopper and 6.4–7.7 ms on Swimmer,
 #   depending on the load, i.e. **2.3–3.2 h per paper run**, almost all of it the 29 800 bursts of 50
 #   updates (≈ 1.49M gradient steps).
-# * So the whole benchmark is **about 250–390 core-hours (250–300 measured quiet): 5–8 days with two runs at a time** on 2
+# * So the whole benchmark is **about 250–350 core-hours (250–300 measured quiet): 5–7 days with two runs at a time** on 2
 #   cores. The env's share is small even on Ant and Humanoid (≈ 0.2 ms per step against ≈ 6 ms of
 #   updates, section 1's table). Your own figures are the ones section 3.1 printed.
 #
@@ -908,3 +932,56 @@ print("example run folder name:", lsrl_lab.runs.run_name(results[0].config))
 # 7. **Cost on your machine.** Use section 3.1's numbers to decide how many seeds and tasks of the full
 #    benchmark you can afford in a week on your hardware, then launch that subset with section 5's
 #    command line into `runs/lessons-mujoco-paper/` and rerun this notebook to draw Fig. 5 from it.
+
+# %% [markdown]
+# ## Self-check
+#
+# Answer each question for yourself before you open its answer.
+#
+# **Q1.** Why does None cost one switch per 50 env steps under SAC, and what is that over a paper run?
+#
+# <details><summary>Answer</summary>
+#
+# SAC does 50 gradient updates every 50 env steps; after a burst the deployed actor is refreshed once
+# and the next 49 "deploys" copy identical parameters, which Eq. 1 does not count. A paper run costs
+# (1.5M − 10K) / 50 = 29,800 switches.
+#
+# </details>
+#
+# **Q2.** What does the policy criterion's δ measure when the actions are continuous?
+#
+# <details><summary>Answer</summary>
+#
+# KL(π_onl ‖ π_dep) of the two actors' pre-tanh diagonal Gaussians, averaged over the batch and the
+# action dimensions, compared with σ_p = 1.5 nats.
+#
+# </details>
+#
+# **Q3.** Which features does the feature criterion read in SAC, and why those?
+#
+# <details><summary>Answer</summary>
+#
+# The actor's last hidden layer (256 ReLU units). The actor is what is deployed; the critics never act,
+# so their features would say how the learning machinery changed, not how behaviour in the world would.
+#
+# </details>
+#
+# **Q4.** Why does Visitation sit on top of None on MuJoCo?
+#
+# <details><summary>Answer</summary>
+#
+# Nearly every hashed [x; a] of continuous states and actions is new, so it fires at almost every env
+# step; only the update schedule (one change per burst) caps its cost. The exponential schedule bounds
+# switches per (state, action) pair, which says nothing when almost every pair is new.
+#
+# </details>
+#
+# **Q5.** In the shipped runs Policy deploys 1–4 times on HalfCheetah and then stops. Why?
+#
+# <details><summary>Answer</summary>
+#
+# After its last switch the KL δ between the online and the deployed actor stays below σ_p = 1.5 (it
+# peaks at about 1.4 nats), nothing forces a deployment, and every transition comes from the frozen
+# deployed actor, which stays at its early reward. At this budget Policy stalls rather than oscillates.
+#
+# </details>
