@@ -42,6 +42,7 @@ CASES = 5 if LSRL_SMOKE else 40       # random cases (streams) per check
 DEMO_STEPS = 2_000 if LSRL_SMOKE else 20_000  # length of the demo stream, in env steps
 
 # %%
+import matplotlib.pyplot as plt
 import numpy as np
 
 from lsrl_lab import checks
@@ -108,6 +109,12 @@ checks.check_visitation(counter=VisitationCounter, cases=CASES)
 # A stream of states that jitter around 5 prototypes (noise of size `NOISE` per feature), with 25
 # actions as on GYMIC. Count the switches your criterion asks for as the stream grows: each new
 # hashed pair costs one switch, and each known pair only log2 of its visits.
+#
+# The figure shows the count-doubling bound: a pair visited n times has triggered at n = 1, 2, 4, …,
+# 2^⌊log₂ n⌋, that is 1 + ⌊log₂ n⌋ times, so after any number of steps the criterion has switched exactly
+# Σ_pairs (1 + ⌊log₂ n_pair⌋) times (`n.bit_length()` is 1 + ⌊log₂ n⌋; the demo counts the pairs itself).
+# Your counter's curve should lie on it; the number of pairs is its floor (one switch per new pair), and
+# None's one switch per step its ceiling.
 
 # %%
 NOISE = 0.05
@@ -116,11 +123,30 @@ A = rng.standard_normal((32, 4 * 46))
 counter = VisitationCounter(A)
 prototypes = rng.standard_normal((5, 4 * 46))
 switches = 0
+visits = {}  # the demo's own count per hashed pair, for the bound below (independent of your counter)
+marks = set(np.unique(np.geomspace(1, DEMO_STEPS, 60).astype(int)).tolist())
+trace = []   # (env step, your switches, hashed pairs, sum over pairs of 1 + floor(log2 n))
 for k in range(1, DEMO_STEPS + 1):
-    obs = prototypes[rng.integers(5)] + NOISE * rng.standard_normal(4 * 46)
-    switches += counter.visit(obs, int(rng.integers(25)))
+    obs, action = prototypes[rng.integers(5)] + NOISE * rng.standard_normal(4 * 46), int(rng.integers(25))
+    switches += counter.visit(obs, action)
+    key = (tuple(A @ obs >= 0), action)
+    visits[key] = visits.get(key, 0) + 1
+    if k in marks:
+        trace.append((k, switches, len(visits), sum(n.bit_length() for n in visits.values())))
     if k in (DEMO_STEPS // 100, DEMO_STEPS // 10, DEMO_STEPS):
         print(f"after {k:>6} env steps: {switches:>5} switches, {len(counter.counts):>5} hashed pairs seen")
+
+steps, yours, pairs, bound = np.array(trace).T
+fig, ax = plt.subplots(figsize=(6.5, 3.2))
+ax.plot(steps, steps, "k:", lw=1, label="None (a switch per env step)")
+ax.plot(steps, bound, "-", color="C1", lw=4, alpha=0.4, label="Σ (1 + ⌊log₂ n⌋) over hashed pairs")
+ax.plot(steps, yours, "-", color="C0", label="your criterion's switches")
+ax.plot(steps, pairs, "--", color="C2", label="hashed pairs seen")
+ax.set(xscale="log", yscale="log", xlabel="env step", ylabel="cumulative switches",
+       title=f"{int(yours[-1])} switches in {DEMO_STEPS:,} steps; the bound says {int(bound[-1])}")
+ax.legend(fontsize=7)
+plt.tight_layout()
+plt.show()
 
 # %% [markdown]
 # ## Try this

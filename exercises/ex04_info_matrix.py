@@ -51,6 +51,7 @@ CASES = 5 if LSRL_SMOKE else 40  # random psi streams for the check
 DEMO_EPISODES = 200 if LSRL_SMOKE else 2_000
 
 # %%
+import matplotlib.pyplot as plt
 import numpy as np
 
 from lsrl_lab import checks
@@ -90,19 +91,41 @@ checks.check_info(InfoSwitch, cases=CASES)
 #
 # Episodes of 10 steps, ψ = [32 random signs, action index in 0..24] (dim 33). λ_min can only grow
 # once Λ_h has seen about dim independent directions, and each doubling then needs about twice as
-# many visits as the one before, so switches should come ever more rarely.
+# many visits as the one before, so switches should come ever more rarely. The figure traces λ_min of
+# one timestep's Λ_h (computed by the demo itself) with the threshold your criterion compares it with,
+# twice its value at the previous switch, and marks every switch your `InfoSwitch` asked for.
 
 # %%
 rng = np.random.default_rng(0)
 criterion = InfoSwitch(dim=33, lam=1.0)
 switch_episodes = []
+SHOWN = 0                              # the timestep whose lambda_min the figure traces
+own = np.eye(33)                       # the demo's own Lambda_SHOWN, independent of your class
+trace, reference, threshold = [], 1.0, []
 for episode in range(DEMO_EPISODES):
     for h in range(10):
         psi = np.concatenate([rng.choice([-1.0, 1.0], 32), [float(rng.integers(25))]])
+        if h == SHOWN:
+            own += np.outer(psi, psi)
         if criterion.observe(h, psi):
             criterion.on_switch()
             switch_episodes.append(episode)
+            reference = min_eigenvalue(own)  # Lambda_SHOWN as it stands at this switch, whichever h made it
+    trace.append(min_eigenvalue(own))
+    threshold.append(2 * reference)
 print(f"{len(switch_episodes)} switches in {DEMO_EPISODES} episodes, at episodes {switch_episodes[:12]}...")
+
+episodes = np.arange(1, DEMO_EPISODES + 1)
+fig, ax = plt.subplots(figsize=(6.5, 3.2))
+for i, e in enumerate(sorted(set(switch_episodes))):
+    ax.axvline(e + 1, color="grey", lw=0.6, alpha=0.6, label="a switch (any h)" if i == 0 else None)
+ax.plot(episodes, trace, color="C0", label=f"λ_min(Λ_{SHOWN}) after each episode")
+ax.step(episodes, threshold, "--", color="C3", where="post", label=f"2 × λ_min(Λ_{SHOWN}) at the previous switch")
+ax.set(xscale="log", yscale="log", xlabel="episode", ylabel="λ_min",
+       title=f"{len(switch_episodes)} switches in {DEMO_EPISODES} episodes (your InfoSwitch)")
+ax.legend(fontsize=7, loc="upper left")
+plt.tight_layout()
+plt.show()
 
 # %% [markdown]
 # ## Try this

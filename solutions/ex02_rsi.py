@@ -45,6 +45,7 @@ CASES = 20 if LSRL_SMOKE else 300  # random cases for the check (edge cases are 
 # %%
 import math
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from lsrl_lab import checks
@@ -76,6 +77,34 @@ paper = {"Feature": (15152, 9.63), "Policy": (64, 4.16), "Info": (7210, 8.88), "
 for name, (ratio, table_1) in paper.items():
     mine = rsi(reward=13.0, cost=1.0, ref_reward=13.0, ref_cost=float(ratio))
     print(f"{name:<9} C^/C = {ratio:>6}  your RSI = {mine:.2f}  Table 1: {table_1}")
+
+# %% [markdown]
+# ## What your RSI does, in one picture
+#
+# Left: your `rsi` against the switching-cost ratio Ĉ/C_J (log axis) for a criterion that kept the
+# reward (R_J = R̂ = 13) and for one that lost too much (R_J = 10 < 0.8 × 13), with the paper's GYMIC
+# criteria on it. Right: against R_J / |R̂| at a fixed ratio Ĉ/C_J = 100, for a positive and a negative
+# R̂: the score is a step at the threshold (1 − sign(R̂)σ)·R̂, the same "at most σ worse" on both sides.
+
+# %%
+ratios = np.logspace(-1, 4.5, 200)
+fig, (ax_c, ax_r) = plt.subplots(1, 2, figsize=(10, 3))
+for reward, style, label in ((13.0, "-", "R_J = 13 (kept the reward)"), (10.0, "--", "R_J = 10 (lost > 20%)")):
+    ax_c.plot(ratios, [rsi(reward, 1.0, 13.0, float(r)) for r in ratios], style, label=label)
+for name, (ratio, table_1) in paper.items():
+    ax_c.plot(ratio, rsi(13.0, 1.0, 13.0, float(ratio)), "o")
+    ax_c.annotate(f"{name} ({table_1})", (ratio, table_1), textcoords="offset points", xytext=(-10, 6), fontsize=7)
+ax_c.axvline(1, color="grey", lw=0.8, ls=":")
+ax_c.set(xscale="log", xlabel="switching-cost ratio C^ / C_J", ylabel="your RSI", title="RSI = ln(max(C^/C_J, 1))")
+ax_c.legend(fontsize=7, loc="upper left")
+fractions = np.linspace(-2.0, 2.0, 401)
+for ref, style in ((13.0, "-"), (-13.0, "--")):
+    ax_r.plot(fractions, [rsi(f * abs(ref), 1.0, ref, 100.0) for f in fractions], style, label=f"R^ = {ref:g}")
+    ax_r.axvline((1 - np.sign(ref) * 0.2) * ref / abs(ref), color="grey", lw=0.8, ls=":")
+ax_r.set(xlabel="R_J / |R^|", ylabel="your RSI", title="the reward test (sigma = 0.2), C^/C_J = 100")
+ax_r.legend(fontsize=7)
+plt.tight_layout()
+plt.show()
 
 # %% [markdown]
 # ## Try this
