@@ -190,6 +190,7 @@ def _parser() -> argparse.ArgumentParser:
     lb = command("lab", "train your own criterion at the shipped runs' settings and place it in their Table 1 row", [
         "lsrl-lab lab examples/my_criterion.py --dry-run                  # plan the GYMIC runs, train nothing",
         "lsrl-lab lab examples/my_criterion.py --domain gymic --seeds 0",
+        "lsrl-lab lab examples/my_criterion.py --board board.md          # the capstone: a row on the results board",
         "lsrl-lab lab examples/my_criterion.py --domain atari --envs Pong --dry-run",
         "lsrl-lab lab examples/my_criterion.py --domain mujoco --envs Hopper --seeds 0"])
     lb.add_argument("file", help="a .py file defining a Criterion subclass (e.g. examples/my_criterion.py)")
@@ -203,6 +204,8 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--seeds", type=int, nargs="+", default=None, help="a subset of the shipped seeds (default: all)")
     lb.add_argument("--out", default=None, help="where your runs go (default: runs/lab-<name>-<domain>)")
     lb.add_argument("--dry-run", action="store_true", help="check the comparison is fair, list the runs, stop")
+    lb.add_argument("--board", default=None, help="a Markdown results board (.md) to write your row into, below the "
+                    "shipped criteria's rows; a rerun updates your row (docs/capstone.md)")
 
     pg = command("progress", "how far the runs in a folder are: running ones from the metrics they stream, "
                  "finished ones from their summary", ["lsrl-lab progress results/atari",
@@ -360,7 +363,7 @@ def cmd_lab(args) -> int:
     cls = load_criterion_file(args.file, args.name)
     out = None if args.out is None else _out_dir(args.out, args.out)
     result = lab(cls, args.domain, results=args.results, envs=_names(args.envs) if args.envs else None,
-                 seeds=args.seeds, out=out, dry_run=args.dry_run)
+                 seeds=args.seeds, out=out, dry_run=args.dry_run, board=args.board)
     plan = result.plan
     envs = list(dict.fromkeys(c.env for c in plan.configs))
     seeds = sorted({c.seed for c in plan.configs})
@@ -373,6 +376,8 @@ def cmd_lab(args) -> int:
     print(result.table)
     print(result.text)
     print(f"figure: {result.figure}")
+    if result.board is not None:
+        print(f"board: {result.board}")
     return 0
 
 

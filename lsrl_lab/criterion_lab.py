@@ -9,11 +9,16 @@ folder of run folders), and trains the new criterion at exactly the settings tho
 domain's figure next to the shipped criteria. It refuses, before training, when the comparison would
 not be fair: shipped runs made by another library version, runs whose settings differ from each other
 or from what this library's preset gives now. Taught at the end of notebooks/06_rsi_and_results.
+
+`board=PATH` (`--board PATH`) also writes the new criterion's row into a Markdown results board, the
+capstone's (docs/capstone.md): the shipped criteria's rows at the top, then one row per criterion label,
+updated when that criterion is run again.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import importlib.util
 import inspect
 import os
@@ -22,13 +27,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from . import criteria, plots
+from . import criteria, metrics, plots
 from ._version import __version__
 from .config import Config, make_config
 from .criteria.base import Criterion
 from .envs import canonical_env, domain_of
 from .errors import LsrlError, require
-from .results import format_domain_table, summarize_domain
+from .results import domain_table, format_domain_table, summarize_domain
 from .runs import RunResult, load_runs, run_name
 from .shipped import shipped_results
 
@@ -83,6 +88,9 @@ class LabReport:
     table: str = ""
     figure: Path | None = None
     text: str = ""
+    means: dict = field(default_factory=dict)
+    """{env: {criterion: (seed-mean R, seed-mean C)}}: the numbers RSI is computed from (results.domain_table)."""
+    board: Path | None = None
 
 
 def _layers(config: Config) -> dict:
@@ -159,20 +167,24 @@ def _pick_envs(shipped: list[RunResult], domain: str, envs: Sequence[str] | None
 
 def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | None = None,
         envs: Sequence[str] | None = None, seeds: Sequence[int] | None = None, out: str | os.PathLike | None = None,
-        dry_run: bool = False, progress: bool = True) -> LabReport:
+        dry_run: bool = False, progress: bool = True, board: str | os.PathLike | None = None) -> LabReport:
     """Train `criterion` (a Criterion subclass) at the shipped runs' settings and place it in their Table 1 row.
 
     `results` is the folder of shipped run folders (default: this repository's results/<domain>). The
     new criterion is trained on each game or task they hold (`envs`: a subset, e.g. ["Pong"]) at that
     env's settings, with `seeds` a subset of their seeds (default: all of them); the new runs go to `out`
     (default: runs/lab-<name>-<domain>) and are reused when rerun. `dry_run=True` checks and plans, and
-    trains nothing.
+    trains nothing. `board`: a Markdown results board to write the new row into (created if absent; checked
+    before any training, and not written on a dry run).
     """
     from .batch import compare
 
     require(inspect.isclass(criterion) and issubclass(criterion, Criterion),
             f"lab takes a Criterion subclass, got {criterion!r} (see lsrl_lab.criteria.base.Criterion)")
     name = criterion.name
+    if board is not None:
+        board = Path(board)
+        _read_board(board)  # a bad board path fails here, before any training
     folder = Path(results) if results is not None else shipped_results(domain)
     require(folder.is_dir(), f"no shipped results at {folder} (pass --results with a folder of run folders)")
     shipped = [r for r in load_runs(folder) if domain_of(r.config.env) == domain]
@@ -225,6 +237,9 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
         import matplotlib.pyplot as plt
         plt.close(fig)  # written to report.figure
         report.text = _placement(report.rows, name)
+        report.means, _ = domain_table(every)
+        if board is not None:
+            report.board = write_board(board, report, criterion.label, domain, seeds)
         return report
     finally:
         if added:
@@ -244,3 +259,57 @@ def _placement(rows: list[dict], name: str) -> str:
                                       f"above {below} ({ranked[place + 1][key]:.2f})" if below else "last") if x)
         lines.append(f"{name}: RSI {mine:.2f} ({what}): rank {place + 1} of {len(ranked)}, {where}")
     return "\n".join(lines)
+
+
+BOARD_MARK = "<!-- lsrl-lab results board (written by `lsrl-lab lab --board`; one row per criterion label) -->"
+BOARD_COLUMNS = ("criterion", "entry", "domain", "budget", "seeds", "R", "switching cost", "RSI (C^=None)",
+                 "reward test", "date", "lsrl_lab")
+
+
+def _read_board(path: Path) -> list[dict]:
+    """The rows of a results board ([] for a board not written yet); a path that cannot be one fails."""
+    require(path.suffix == ".md", f"--board {path}: a board is a Markdown file (give a path ending in .md)")
+    require(path.parent.is_dir(), f"--board {path}: its folder {path.parent} does not exist (create it first)")
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines() if path.is_file() else []
+    require(lines[:1] == [BOARD_MARK], f"--board {path} is not a results board (its first line is not the "
+                                       f"board's mark); give a new file or one `lsrl-lab lab --board` wrote")
+    rows = [[cell.strip() for cell in line.strip().strip("|").split("|")] for line in lines[3:] if line.startswith("|")]
+    return [dict(zip(BOARD_COLUMNS, cells)) for cells in rows if len(cells) == len(BOARD_COLUMNS)]
+
+
+def _board_row(report: LabReport, criterion: str, label: str, entry: str, domain: str, seeds: list) -> dict:
+    """One board row from the lab's own numbers: Table 1's RSI, and the seed-mean R and C it came from
+    (averaged over the envs), the reward test passed on every env (Eq. 2's indicator, as no-log RSI > 0)."""
+    row = next(r for r in report.rows if r["criterion"] == criterion)
+    means = report.means
+    passed = all(metrics.rsi(*means[e][criterion], *means[e]["none"], log=False) > 0 for e in means)
+    config = report.plan.configs[0]
+    return {"criterion": label, "entry": entry, "domain": domain,
+            "budget": f"{config.preset}, {config.total_steps:,} env steps", "seeds": " ".join(map(str, seeds)),
+            "R": f"{sum(means[e][criterion][0] for e in means) / len(means):.4g}",
+            "switching cost": f"{sum(means[e][criterion][1] for e in means) / len(means):.4g}",
+            "RSI (C^=None)": f"{row['rsi']:.2f}", "reward test": "passed" if passed else "failed",
+            "date": datetime.date.today().isoformat(), "lsrl_lab": __version__}
+
+
+def write_board(path: Path, report: LabReport, label: str, domain: str, seeds: list) -> Path:
+    """Write the board: this domain's shipped criteria first (refreshed), then every student row, the
+    row labelled `label` replaced by this run's (or added)."""
+    old = _read_board(path)
+    mine = report.plan.criterion
+    baseline = [_board_row(report, r["criterion"], r["criterion"], "baseline", domain, seeds)
+                for r in report.rows if r["criterion"] != mine]
+    kept = [r for r in old if r.get("entry") == "baseline" and r.get("domain") != domain]
+    students = [r for r in old if r.get("entry") != "baseline"]
+    new = _board_row(report, mine, label, "student", domain, seeds)
+    at = next((i for i, r in enumerate(students) if r["criterion"] == label), None)
+    if at is None:
+        students.append(new)
+    else:
+        students[at] = new
+    lines = [BOARD_MARK, "| " + " | ".join(BOARD_COLUMNS) + " |", "|" + "---|" * len(BOARD_COLUMNS)]
+    lines += ["| " + " | ".join(r.get(c, "") for c in BOARD_COLUMNS) + " |" for r in kept + baseline + students]
+    path.write_text("\n".join(lines) + "\n")
+    return path
