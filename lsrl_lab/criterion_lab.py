@@ -273,8 +273,8 @@ def _read_board(path: Path) -> list[dict]:
     if not path.exists():
         return []
     lines = path.read_text().splitlines() if path.is_file() else []
-    require(lines[:1] == [BOARD_MARK], f"--board {path} is not a results board (its first line is not the "
-                                       f"board's mark); give a new file or one `lsrl-lab lab --board` wrote")
+    require(lines[:1] == [BOARD_MARK], f"--board {path} is not a results board: its first line is not the "
+                                       f"board's mark (give a new file, or one that `lsrl-lab lab --board` wrote)")
     rows = [[cell.strip() for cell in line.strip().strip("|").split("|")] for line in lines[3:] if line.startswith("|")]
     return [dict(zip(BOARD_COLUMNS, cells)) for cells in rows if len(cells) == len(BOARD_COLUMNS)]
 

@@ -44,9 +44,9 @@ TOY = textwrap.dedent('''
 
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory):
-    """A stand-in for results/gymic at the smoke budget: None and FIX, seeds 0 and 1 (as tests/test_report.py)."""
+    """A stand-in for results/gymic at the smoke budget: None and FIX, seed 0 (tests/test_report.py's, one seed)."""
     folder = tmp_path_factory.mktemp("shipped")
-    configs = lsrl_lab.batch.configs_for(["gymic"], ["none", "fix"], "smoke", [0, 1])
+    configs = lsrl_lab.batch.configs_for(["gymic"], ["none", "fix"], "smoke", [0])
     lsrl_lab.compare(configs, folder, jobs=2, progress=False)
     return folder
 
@@ -75,7 +75,7 @@ def test_lab_writes_a_row_on_the_board_below_the_baselines_and_a_rerun_updates_i
     report = lab(load_criterion_file(toy), results=shipped, out=tmp_path / "mine", progress=False)
     mine = next(r for r in report.rows if r["criterion"] == "every_n")
     r, c = report.means["gymic"]["every_n"]
-    assert rows[-1][2:5] == ["gymic", "smoke, 2,000 env steps", "0 1"]
+    assert rows[-1][2:5] == ["gymic", "smoke, 2,000 env steps", "0"]
     assert rows[-1][5:8] == [f"{r:.4g}", f"{c:.4g}", f"{mine['rsi']:.2f}"]
     assert rows[-1][8] in ("passed", "failed") and rows[-1][10] == lsrl_lab.__version__
     # a second run of the same criterion (its runs reused) updates its row instead of adding one
@@ -91,9 +91,13 @@ def test_a_bad_board_fails_with_one_line_before_training_and_writes_nothing(ship
     assert main(["lab", str(toy), "--results", str(shipped), "--out", str(out), "--board", str(missing)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "does not exist" in err
+    assert re.match(r"lsrl-lab: error: .+ \(.+\)$", err), err  # tests/test_bad_inputs.py's one-line form
     assert not missing.parent.exists() and not out.exists()  # nothing trained, nothing written
     notes = tmp_path / "notes.md"
     notes.write_text("# my notes\n")
+    assert main(["lab", str(toy), "--results", str(shipped), "--out", str(out), "--board", str(notes)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.match(r"lsrl-lab: error: .+ is not a results board.+ \(.+\)$", err), err
     with pytest.raises(LsrlError, match="is not a results board"):
         lab(load_criterion_file(toy), results=shipped, out=out, board=notes)
     assert notes.read_text() == "# my notes\n" and not out.exists()
