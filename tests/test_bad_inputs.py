@@ -15,6 +15,9 @@ from lsrl_lab.cli import main
 from lsrl_lab.errors import LsrlError
 from lsrl_lab.runs import load_run, save_run
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("bad_inputs")
+
 RUN = ["run", "--env", "gymic", "--preset", "smoke"]
 COMPARE = ["compare", "--env", "gymic", "--preset", "smoke", "--jobs", "1"]
 EXAMPLE = str(Path(__file__).resolve().parents[1] / "examples" / "my_criterion.py")  # the README's criterion file

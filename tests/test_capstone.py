@@ -17,6 +17,9 @@ from lsrl_lab.cli import _parser, main  # noqa: E402
 from lsrl_lab.criterion_lab import BOARD_MARK, lab, load_criterion_file, shipped_results  # noqa: E402
 from lsrl_lab.errors import LsrlError  # noqa: E402
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("capstone")
+
 ROOT = Path(__file__).resolve().parents[1]
 CAPSTONE = ROOT / "docs" / "capstone.md"
 

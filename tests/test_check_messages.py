@@ -13,6 +13,9 @@ from nbclient import NotebookClient
 
 from lsrl_lab import checks
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("check_messages")
+
 ROOT = Path(__file__).resolve().parents[1]
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
 

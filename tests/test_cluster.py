@@ -12,6 +12,9 @@ from lsrl_lab.batch import RunsFailed
 from lsrl_lab.cli import main
 from lsrl_lab.runs import load_run, run_name
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("cluster")
+
 ray = pytest.importorskip("ray")
 
 

@@ -22,6 +22,9 @@ from lsrl_lab.envs.gymic import (
     to_physical,
 )
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("gymic")
+
 GYMIC_ID = "lsrl_lab/GYMIC-v0"  # registered by importing lsrl_lab.envs
 
 ORIGINAL_FEATURES = [

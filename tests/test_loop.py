@@ -21,6 +21,9 @@ from lsrl_lab.loop import SwitchLog, run
 from lsrl_lab.replay import FrameStack
 from lsrl_lab.runs import load_run, load_runs, save_run
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("loop")
+
 # ======================================================================== part 1: the loop by hand
 
 

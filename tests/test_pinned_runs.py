@@ -37,6 +37,9 @@ import pytest
 import lsrl_lab
 from lsrl_lab import numerics
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("pinned_runs")
+
 PINNED = Path(__file__).with_name("data") / "pinned_runs.json"
 FLOAT_FREE = ("none", "fix")  # criteria whose switch log follows from the update schedule alone
 

@@ -12,6 +12,9 @@ from lsrl_lab.diagnostics import UpdateDifferences
 from lsrl_lab.errors import LsrlError
 from lsrl_lab.runs import RunResult
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("plots")
+
 
 def _run(env, criterion, curve, switches, total=100, seed=0):
     cfg = make_config(env=env, criterion=criterion, preset="smoke", seed=seed, total_steps=total, learning_starts=0)

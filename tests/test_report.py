@@ -22,6 +22,9 @@ from lsrl_lab.criterion_lab import lab, load_criterion_file, shipped_results  # 
 from lsrl_lab.errors import LsrlError  # noqa: E402
 from lsrl_lab.results import summarize_domain  # noqa: E402
 
+# one xdist worker runs this file: its module fixtures are made once (README, the test command)
+pytestmark = pytest.mark.xdist_group("report")
+
 TOY = textwrap.dedent('''
     from dataclasses import dataclass
 

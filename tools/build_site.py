@@ -42,12 +42,15 @@ def cell_errors(notebook: Path) -> list[str]:
 
 
 def check_outputs(executed: Path) -> list[str]:
-    """Problems in a build's executed notebooks (MyST-NB writes them to <out>/../jupyter_execute): any error
-    in a lesson; in an exercise, any error that is not the exercise's own stub or check (EXERCISE_ERRORS)."""
+    """Problems in a build's executed notebooks (<out>/../jupyter_execute): one without any output (it was
+    not executed); any error in a lesson; in an exercise, any error that is not the exercise's own stub or
+    check (EXERCISE_ERRORS)."""
     problems, seen = [], 0
     for folder, allowed in (("notebooks", ()), ("exercises", EXERCISE_ERRORS)):
         for nb in sorted((executed / folder).glob("*.ipynb")):
             seen += 1
+            if not any(cell.get("outputs") for cell in json.loads(nb.read_text())["cells"]):
+                problems.append(f"{folder}/{nb.name} has no outputs: it was not executed")
             problems += [f"{folder}/{nb.name} {e}" for e in cell_errors(nb) if not any(a in e for a in allowed)]
     if not seen:
         problems.append(f"no executed notebooks in {executed}")
@@ -92,6 +95,25 @@ def execute_into_cache(cache_path: Path, env: dict, jobs: int, timeout: int) -> 
     return seconds
 
 
+def executed_copies(cache_path: Path, executed: Path) -> None:
+    """Write each executed notebook to executed/<folder>/<name>.ipynb, the page's download and what
+    check_outputs reads. MyST-NB writes that file from the notebook as it read it, which in cache mode has
+    no outputs (the page itself has them); a notebook edited after it was executed here is left as MyST-NB
+    wrote it, having executed it itself."""
+    import nbformat
+    from jupyter_cache import get_cache
+
+    cache = get_cache(str(cache_path))
+    for folder in NOTEBOOKS:
+        for path in sorted((ROOT / folder).glob("*.ipynb")):
+            try:
+                _, merged = cache.merge_match_into_notebook(nbformat.read(path, as_version=4))
+            except KeyError:
+                continue
+            (executed / folder).mkdir(parents=True, exist_ok=True)
+            nbformat.write(merged, executed / folder / path.name)
+
+
 def build(out: Path, budget: str, jobs: int | None = None) -> tuple[float, dict[str, float]]:
     """Execute the notebooks `jobs` at a time (default: every core), then run Sphinx on the repository into
     `out`; return the wall time and each notebook's seconds. SystemExit with one line on failure."""
@@ -115,6 +137,7 @@ def build(out: Path, budget: str, jobs: int | None = None) -> tuple[float, dict[
     if proc.returncode != 0:
         sys.stderr.write(proc.stdout[-4000:] + proc.stderr[-8000:])
         sys.exit(f"sphinx-build failed (exit {proc.returncode}); its output is above")
+    executed_copies(cache_path, out.parent / "jupyter_execute")
     problems = check_outputs(out.parent / "jupyter_execute")
     if problems:
         sys.exit(f"{len(problems)} cell error(s) in the executed notebooks: " + "; ".join(problems))
