@@ -154,9 +154,10 @@ def test_the_site_tells_the_truth_about_binder():
 
 
 # --- the build's check of executed notebooks, on hand-made ones ------------------------------------
-def _executed(folder: Path, name: str, *errors):
+def _executed(folder: Path, name: str, *errors, ran: bool = True):
     folder.mkdir(parents=True, exist_ok=True)
-    outputs = [{"output_type": "error", "ename": e, "evalue": v, "traceback": []} for e, v in errors]
+    outputs = ([{"output_type": "stream", "name": "stdout", "text": "ran\n"}] if ran else []) + [
+        {"output_type": "error", "ename": e, "evalue": v, "traceback": []} for e, v in errors]
     (folder / f"{name}.ipynb").write_text(json.dumps({"cells": [{"cell_type": "code", "outputs": outputs}]}))
 
 
@@ -169,4 +170,6 @@ def test_check_outputs_allows_only_an_exercises_own_checks(tmp_path):
     _executed(tmp_path / "notebooks", "02_bad", ("AssertionError", "not implemented yet"))
     problems = build_site.check_outputs(tmp_path)
     assert len(problems) == 2 and "02_bad" in problems[0] and "ValueError" in problems[1]
+    _executed(tmp_path / "notebooks", "03_never", ran=False)   # what MyST-NB's cache mode wrote: no outputs
+    assert build_site.check_outputs(tmp_path)[1] == "notebooks/03_never.ipynb has no outputs: it was not executed"
     assert build_site.check_outputs(tmp_path / "none") == [f"no executed notebooks in {tmp_path / 'none'}"]
