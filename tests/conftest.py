@@ -8,6 +8,8 @@ for each criterion, the check that a run's switch log follows that criterion's r
 import os
 import shutil
 
+import textwrap
+
 import numpy as np
 import pytest
 import torch
@@ -154,3 +156,26 @@ def require_chromium() -> tuple[str, str]:
             pytest.fail(message, pytrace=False)
         pytest.skip(message)
     return chromium, driver
+
+
+# A criterion file of a student's (tests/test_report.py, tests/test_capstone.py): the criterion lab's input.
+TOY = textwrap.dedent('''
+    from dataclasses import dataclass
+
+    from lsrl_lab.criteria.base import Criterion, Decision, Threshold
+
+
+    @dataclass
+    class EveryN(Criterion):
+        """Deploy every n-th env step: a toy seventh criterion."""
+
+        name = "every_n"
+        label = "Every-n"
+        order = 6
+        color = "#8c564b"
+        threshold = Threshold("fixed")
+        n: int = 250
+
+        def decide(self, t):
+            return Decision(t.step % self.n == 0)
+''')

@@ -4,11 +4,11 @@ board path fails with one line before any training; the brief names commands tha
 shipped Table 1 exactly as the committed report file holds it."""
 
 import re
-import textwrap
 from pathlib import Path
 
 import matplotlib
 import pytest
+from conftest import TOY
 
 matplotlib.use("Agg")
 
@@ -23,26 +23,6 @@ pytestmark = pytest.mark.xdist_group("capstone")
 ROOT = Path(__file__).resolve().parents[1]
 CAPSTONE = ROOT / "docs" / "capstone.md"
 
-TOY = textwrap.dedent('''
-    from dataclasses import dataclass
-
-    from lsrl_lab.criteria.base import Criterion, Decision, Threshold
-
-
-    @dataclass
-    class EveryN(Criterion):
-        """Deploy every n-th env step: a toy student criterion."""
-
-        name = "every_n"
-        label = "Every-n"
-        order = 6
-        color = "#8c564b"
-        threshold = Threshold("fixed")
-        n: int = 250
-
-        def decide(self, t):
-            return Decision(t.step % self.n == 0)
-''')
 
 
 @pytest.fixture(scope="module")

@@ -6,12 +6,12 @@ without rerunning the shipped runs, or refused when the comparison would not be 
 import csv
 import json
 import re
-import textwrap
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 import pytest
+from conftest import TOY
 
 matplotlib.use("Agg")
 
@@ -25,26 +25,6 @@ from lsrl_lab.results import summarize_domain  # noqa: E402
 # one xdist worker runs this file: its module fixtures are made once (README, the test command)
 pytestmark = pytest.mark.xdist_group("report")
 
-TOY = textwrap.dedent('''
-    from dataclasses import dataclass
-
-    from lsrl_lab.criteria.base import Criterion, Decision, Threshold
-
-
-    @dataclass
-    class EveryN(Criterion):
-        """Deploy every n-th env step: a toy seventh criterion."""
-
-        name = "every_n"
-        label = "Every-n"
-        order = 6
-        color = "#8c564b"
-        threshold = Threshold("fixed")
-        n: int = 250
-
-        def decide(self, t):
-            return Decision(t.step % self.n == 0)
-''')
 
 
 @pytest.fixture(scope="module")
