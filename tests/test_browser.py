@@ -38,11 +38,12 @@ NEVER_SHOWN = ("Error displaying widget", "IProgress not found", "Failed to load
 # same text the figure shows ("0.97: 7 switches (= recorded)"), so that the page can be read as text.
 LEGENDS_CELL = """# added by tests/test_browser.py to its copy of the lesson
 from lsrl_lab.widgets import ThresholdExplorer
+for x in [v for v in Out.values() if isinstance(v, ThresholdExplorer)]:
+    print("explorer", x.mode, "|", " | ".join(t.get_text() for t in x.figure.axes[0].get_legend().get_texts()[1:]))"""
+
 
 # one xdist worker runs this file: its module fixtures are made once (README, the test command)
 pytestmark = pytest.mark.xdist_group("browser")
-for x in [v for v in Out.values() if isinstance(v, ThresholdExplorer)]:
-    print("explorer", x.mode, "|", " | ".join(t.get_text() for t in x.figure.axes[0].get_legend().get_texts()[1:]))"""
 
 
 def _require_browser():
