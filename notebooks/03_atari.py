@@ -111,7 +111,7 @@ CRITERIA = ("none", "fix", "feature")   # three of the six; section 5 runs all s
 if LSRL_SMOKE:
     PRESET = "smoke"        # 800 agent steps, 150 updates: seconds per run; shows mechanics, not learning
     SEEDS = (0,)
-    JOBS = 1                # runs at a time; 1 avoids process start-up
+    JOBS = min(2, os.cpu_count() or 1)   # runs at a time (separate processes)
     FIG2_EVERY = 1          # probe every update ...
     FIG2_BATCH = 32         # ... on this many recent states (paper: 512)
     FIG2_RECENT = 500       # drawn from this many most recent transitions (paper: 10 000)
@@ -658,8 +658,9 @@ probe_s = (first.total_steps - first.agent.learning_starts) / first.agent.replay
     * (policy_check_s + feature_check_s) * FIG2_BATCH / 512          # the Fig. 2 probes
 probe_needed = finished(probe_cfg) is None
 to_train = [c for c in others if finished(c) is None]
-estimate = (probe_needed * (run_seconds(probe_cfg) + probe_s)
-            + sum(run_seconds(c) for c in to_train) / min(JOBS, max(len(to_train), 1)))
+pending = [run_seconds(probe_cfg) + probe_s] * probe_needed + [run_seconds(c) for c in to_train]
+estimate = max(pending, default=0.0)     # JOBS at a time: the longest run, or the total shared by JOBS
+estimate = max(estimate, sum(pending) / min(JOBS, max(len(pending), 1)))
 print(f"preset {PRESET!r}: {first.total_steps:,} agent steps per run, {len(configs)} runs "
       f"(the None run of seed {SEEDS[0]} records Fig. 2); already in {RUN_DIR}: "
       f"{len(configs) - len(to_train) - probe_needed}")
@@ -674,17 +675,15 @@ print(f"this notebook trains {len(to_train) + probe_needed} runs: about "
 # the policy and the features. The probe draws its states from the criterion's own random generator and
 # only reads the networks, so the run is the None run — same switches, same evaluations (tested in
 # `tests/test_domains.py`; exercise 3 asks you to check it too) — and the record is saved in its run
-# folder (`records.npz`, read back by `diagnostics.from_run`). The other runs go through
-# `lsrl_lab.compare(..., resume=True)`, which loads a run instead of training it when its folder already
-# holds the same config. With the `paper` budget the folder is `runs/lessons-atari-paper/`, so a rerun
+# folder (`records.npz`, read back by `diagnostics.from_run`). All the runs go through
+# `lsrl_lab.compare(..., resume=True)`, `JOBS` at a time, which loads a run instead of training it when
+# its folder already holds the same config. With the `paper` budget the folder is `runs/lessons-atari-paper/`, so a rerun
 # reuses every finished run, the Fig. 2 record with it.
 
 # %%
 start = time.perf_counter()
-record = diagnostics.from_run(lsrl_lab.train(probe_cfg, RUN_DIR / lsrl_lab.runs.run_name(probe_cfg),
-                                             resume=True))  # resume: reuse the finished run
-rest = iter(lsrl_lab.compare(others, out_dir=RUN_DIR, jobs=JOBS, resume=True))   # resume: reuse finished runs
-results = [record.run if c == probe_cfg else next(rest) for c in configs]
+results = lsrl_lab.compare(configs, out_dir=RUN_DIR, jobs=JOBS, resume=True)   # resume: reuse finished runs
+record = diagnostics.from_run(results[configs.index(probe_cfg)])
 print(f"{len(to_train) + probe_needed} runs trained in {time.perf_counter() - start:.0f} s, "
       f"{len(configs) - len(to_train) - probe_needed} reused; run folders in {RUN_DIR}")
 

@@ -101,14 +101,16 @@ LSRL_SMOKE = BUDGET in ("smoke", "quick")
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")   # the paper's six
 DEMO_TASK = "Hopper"          # the task of sections 2-3 (short falls, cheap resets)
 if LSRL_SMOKE:
-    PRESET = "smoke"          # 2K env steps per run (500 warm-up, then 30 bursts of 50 updates): ~10 s
+    PRESET = "smoke"          # 500 warm-up env steps, small batches B, FIX_100
+    RUN_STEPS = {"total_steps": 1_250}   # the smoke preset's 2K cut to 15 bursts of 50 updates: ~10-20 s a run
     TASKS = ("Hopper",)
     SEEDS = (0,)
-    JOBS = 1                  # runs at a time (separate processes); 1 avoids process start-up
+    JOBS = min(2, os.cpu_count() or 1)   # runs at a time (separate processes)
     SLICE_STEPS = 300         # env steps of learning in the timing slice of section 3.1
     ENV_TIMING_STEPS = 500    # random env steps per task in the tour of section 1
 else:
     PRESET = "paper"          # 1.5M env steps per run: hours per run (estimate printed in section 3.1)
+    RUN_STEPS = {}            # the preset's
     TASKS = ("Swimmer", "HalfCheetah", "Ant", "Walker2d", "Hopper", "Humanoid")   # Fig. 5
     SEEDS = (0, 1, 2)         # "All of the experiments are repeated over 3 seeds"
     JOBS = 2                  # one run per core on a 2-core machine
@@ -490,12 +492,13 @@ print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pai
 #
 # Each run's frozen config comes from `make_config`; the smoke preset shortens the warm-up to 500 env
 # steps and uses smaller batches B (64 states from the last 1 000) and FIX_100, so that every
-# criterion has something to do in 2 000 env steps. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
+# criterion has something to do in a short run; at the smoke budget the lesson cuts the preset's 2 000
+env steps to 1 250 (`RUN_STEPS`), 15 bursts of 50 updates. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
 # of every preset.
 
 # %%
 ENVS = [f"mujoco:{t}" for t in TASKS]
-configs = [lsrl_lab.make_config(e, c, preset=PRESET, seed=s)
+configs = [lsrl_lab.make_config(e, c, preset=PRESET, seed=s, **RUN_STEPS)
            for e in ENVS for c in CRITERIA for s in SEEDS]
 first = configs[0]
 K, L = first.total_steps, first.agent.learning_starts
@@ -670,7 +673,7 @@ show("info", r, f"{len(growth)} checks, {int(np.isinf(growth).sum())} of them on
 # so they are identical up to the first switch.
 
 # %%
-mech_default = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0)
+mech_default = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0, total_steps=LOW_SIGMA_P_STEPS)
 mech_low = lsrl_lab.make_config(DEMO_ENV, "policy", preset="smoke", seed=0, sigma_p=LOW_SIGMA_P,
                                 total_steps=LOW_SIGMA_P_STEPS)
 mech = [next((r for r in results if r.config == c), None) or lsrl_lab.train(c) for c in (mech_default, mech_low)]
@@ -699,7 +702,7 @@ print(f"replaying sigma_p = {LOW_SIGMA_P} on the sigma_p = {mech_default.criteri
 # again as the online actor learns. A replay of the recorded trace finds the first switch exactly (the
 # two runs are the same until then) and over-counts afterwards — the recorded δ never resets (lesson
 # 02, section 5, explains the general limit). The slope of the σ_p = 1.5 trace is the lesson: in
-# the smoke run, 1 500 updates move the actor by well under 1.5 nats, so this threshold waits until
+# the smoke run, 750 updates move the actor by well under 1.5 nats, so this threshold waits until
 # the online actor has drifted far from the deployed one, and then replaces it in one big jump. That
 # is one plausible reading of the paper's remark that the policy-based criterion "produces the most
 # unstable training" (Sec. 5.3); exercise 3 tests it on longer runs.
@@ -711,7 +714,7 @@ print(f"replaying sigma_p = {LOW_SIGMA_P} on the sigma_p = {mech_default.criteri
 # the measured cost of the None run (the library's default) and Ĉ = K − warm-up, the paper's MuJoCo
 # convention ("RSI (C=K)"; FIX_1000's RSI of 6.91 = ln 1000 in Table 1 is that convention; the whole
 # account: [protocol §1, the cost convention](../docs/protocol.md#the-cost-convention)). With
-# `LSRL_SMOKE=1` the rewards of 2 000-step runs mean nothing; the costs already show the ordering.
+# `LSRL_SMOKE=1` the rewards of 1 250-step runs mean nothing; the costs already show the ordering.
 
 # %%
 table = {}
@@ -787,7 +790,7 @@ for r in sorted((r for r in shipped if r.config.criterion == "policy"), key=lamb
 # in return units, so a run that learns less also moves less: read it next to R, not alone.
 #
 # Next, the same figure from the runs this notebook trained, at your budget. In smoke mode it has one
-# task and 2K env steps: its reward curves are noise; the costs show each criterion's mechanics only.
+# task and 1 250 env steps: its reward curves are noise; the costs show each criterion's mechanics only.
 
 # %%
 caption = {"smoke": "smoke budget: noise, not a finding", "quick": "quick budget: smoke-sized runs, not a finding"}
