@@ -148,9 +148,16 @@ def browser(lab):
 
 
 def _wait(predicate, timeout: float, what: str, poll: float = 0.5):
+    """predicate()'s first truthy value within `timeout`; an element the page replaced while it was read
+    (a widget redrawing its figure) counts as not yet."""
+    from selenium.common.exceptions import StaleElementReferenceException
+
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        value = predicate()
+        try:
+            value = predicate()
+        except StaleElementReferenceException:
+            value = None
         if value:
             return value
         time.sleep(poll)

@@ -80,7 +80,8 @@ def test_a_run_that_raises_is_recorded_failed_and_the_others_finish(local_cluste
 
 
 def test_benchmark_on_ray_gives_the_local_executors_rsi_row(local_cluster, tmp_path, capsys):
-    argv = ["benchmark", "--domain", "gymic", "--preset", "smoke", "--seeds", "0"]
+    # None (RSI's reference) and one criterion: the row is the point, not the six criteria
+    argv = ["benchmark", "--domain", "gymic", "--preset", "smoke", "--seeds", "0", "--criteria", "none,feature"]
     assert main(argv + ["--executor", "ray", "--out", str(tmp_path / "ray")]) == 0
     assert main(argv + ["--jobs", "1", "--out", str(tmp_path / "local")]) == 0
     on_ray, local = ((tmp_path / w / "rsi_table.txt").read_text() for w in ("ray", "local"))
