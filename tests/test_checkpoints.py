@@ -2,8 +2,8 @@
 
 The contract: a run killed with SIGKILL at an arbitrary step (a subprocess, killed by its PID once it has
 written a checkpoint) and resumed ends bit-identical to an uninterrupted run of the same seed: switch
-log, evaluation curve, training returns, trace and final network weights; for GYMIC, Pong and Hopper
-under none, feature, visitation and info.
+log, evaluation curve, training returns, trace and final network weights; for GYMIC under none, feature,
+visitation and info, and for Pong and Hopper under info.
 """
 
 import math
@@ -64,8 +64,13 @@ def _kill_after_a_checkpoint(config, run_dir, seconds_after: float):
     return proc.returncode
 
 
-@pytest.mark.parametrize("criterion", ["none", "feature", "visitation", "info"])
-@pytest.mark.parametrize("domain", DOMAINS)
+# Every criterion on GYMIC (a criterion's state lives behind the interface and is the same on every
+# domain); on Pong and Hopper the agent's whole state, with Info, whose forms there keep per-bucket
+# references of their own (docs/deviations.md).
+KILL_CASES = [("gymic", c) for c in ("none", "feature", "visitation", "info")] + [("atari", "info"), ("mujoco", "info")]
+
+
+@pytest.mark.parametrize("domain, criterion", KILL_CASES)
 def test_sigkill_then_resume_is_bit_identical(domain, criterion, tmp_path):
     config = _config(domain, criterion)
     reference = lsrl_lab.train(config, tmp_path / "ref", progress=False, keep_checkpoint=True)

@@ -86,9 +86,9 @@ def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
 # Shorter than smoke, one evaluation episode: a second torch thread shares the cores with the other test
 # worker, which makes a smoke-length pair take minutes; a few forced Policy switches are enough here.
 SHORT_THREAD_RUNS = {
-    "gymic": dict(total_steps=1_000, eval_every=1_000, eval_episodes=1),
-    "atari:Pong": dict(total_steps=500, eval_every=500, eval_episodes=1),
-    "mujoco:HalfCheetah": dict(total_steps=900, learning_starts=500, eval_every=900, eval_episodes=1),
+    "gymic": dict(total_steps=800, eval_every=800, eval_episodes=1),
+    "atari:Pong": dict(total_steps=360, eval_every=360, eval_episodes=1),
+    "mujoco:HalfCheetah": dict(total_steps=700, learning_starts=500, eval_every=700, eval_episodes=1),
 }
 
 

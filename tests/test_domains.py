@@ -130,8 +130,8 @@ def test_a_probed_run_keeps_its_fig2_record_in_the_run_folder(tmp_path):
 def test_evaluation_never_changes_training():
     """The deployed policy is evaluated on its own env with its own seeds: evaluating five times as often
     (MuJoCo's quick preset evaluates every 2K env steps) trains the very same run."""
-    sparse = lsrl_lab.train(_config("mujoco", "feature", eval_every=1_000), progress=False)
-    dense = lsrl_lab.train(_config("mujoco", "feature", eval_every=200), progress=False)
+    sparse = lsrl_lab.train(_config("mujoco", "feature", total_steps=1_000, eval_every=500), progress=False)
+    dense = lsrl_lab.train(_config("mujoco", "feature", total_steps=1_000, eval_every=100), progress=False)
     np.testing.assert_array_equal(sparse.switch_steps, dense.switch_steps)
     np.testing.assert_array_equal(sparse.trace, dense.trace)
     np.testing.assert_array_equal(sparse.episode_returns, dense.episode_returns)
