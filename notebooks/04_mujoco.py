@@ -493,7 +493,7 @@ print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pai
 # Each run's frozen config comes from `make_config`; the smoke preset shortens the warm-up to 500 env
 # steps and uses smaller batches B (64 states from the last 1 000) and FIX_100, so that every
 # criterion has something to do in a short run; at the smoke budget the lesson cuts the preset's 2 000
-env steps to 1 250 (`RUN_STEPS`), 15 bursts of 50 updates. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
+# env steps to 1 250 (`RUN_STEPS`), 15 bursts of 50 updates. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
 # of every preset.
 
 # %%

@@ -7,7 +7,6 @@ for each criterion, the check that a run's switch log follows that criterion's r
 
 import os
 import shutil
-
 import textwrap
 
 import numpy as np

@@ -24,7 +24,6 @@ ROOT = Path(__file__).resolve().parents[1]
 CAPSTONE = ROOT / "docs" / "capstone.md"
 
 
-
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory):
     """A stand-in for results/gymic at the smoke budget: None and FIX, seed 0 (tests/test_report.py's, one seed)."""
