@@ -27,7 +27,6 @@ from importlib import resources
 from typing import Callable, Hashable, Iterable, Mapping, Sequence
 
 import numpy as np
-from scipy import stats
 
 from .names import name_key
 
@@ -301,6 +300,8 @@ def fluctuation(values: Sequence[float]) -> float:
 
 
 def _welch_p(x: np.ndarray, y: np.ndarray) -> float:
+    from scipy import stats   # here, not at the top: scipy.stats costs every training process ~2 s of import
+
     x_const = np.all(x == x[0])
     y_const = np.all(y == y[0])
     if x_const and y_const:

@@ -337,17 +337,19 @@ if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-02-"))
 else:
     RUN_DIR = Path("..") / "runs" / f"lessons-gymic-{PRESET}"
+probe_cfg = lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0)
+# at the smoke budget the timed run is the None run itself: kept in RUN_DIR, compare below loads it
+probe = lsrl_lab.train(probe_cfg, RUN_DIR / lsrl_lab.runs.run_name(probe_cfg) if probe_cfg in configs else None)
+sps = probe.config.total_steps / probe.wall_time
 found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
 reuse = [next((r for r in found if r.config == c), None) for c in configs]
-probe = lsrl_lab.train(lsrl_lab.make_config(env="gymic", criterion="none", preset="smoke", seed=0))
-sps = probe.config.total_steps / probe.wall_time
 to_train = [c for c, r in zip(configs, reuse) if r is None]
-total_steps = (sum(c.total_steps for c in configs) if to_train else 0) + K   # + the extra run of section 5
+total_steps = sum(c.total_steps for c in to_train) + K   # + the extra run of section 5
 estimate = (total_steps - K) / sps / min(JOBS, max(len(to_train), 1)) + K / sps
 print(f"a smoke run: {probe.config.total_steps} env steps in {probe.wall_time:.1f} s = {sps:.0f} env steps/s")
 if not to_train:
     print(f"all {len(configs)} runs are already in {RUN_DIR}; only the extra run of section 5 trains")
-print(f"this notebook trains {len(configs) if to_train else 0} + 1 runs, {total_steps} env steps in all, "
+print(f"this notebook trains {len(to_train)} + 1 runs, {total_steps} env steps in all, "
       f"{JOBS} at a time: about {estimate / 60:.1f} min" + ("" if LSRL_SMOKE else f" ({estimate / 3600:.1f} h)"))
 
 # %% [markdown]

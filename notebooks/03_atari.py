@@ -109,7 +109,8 @@ LSRL_SMOKE = BUDGET in ("smoke", "quick")
 GAME = "atari:Pong"                     # the game of Fig. 2
 CRITERIA = ("none", "fix", "feature")   # three of the six; section 5 runs all six
 if LSRL_SMOKE:
-    PRESET = "smoke"        # 800 agent steps, 150 updates: seconds per run; shows mechanics, not learning
+    PRESET = "smoke"        # seconds per run; shows mechanics, not learning
+    RUN_STEPS = {"total_steps": 500, "eval_every": 500}   # the smoke preset's 800 agent steps cut to 500: 75 updates
     SEEDS = (0,)
     JOBS = min(2, os.cpu_count() or 1)   # runs at a time (separate processes)
     FIG2_EVERY = 1          # probe every update ...
@@ -119,6 +120,7 @@ if LSRL_SMOKE:
     INFO_EPISODES = 6 if BUDGET == "smoke" else 12   # Pong episodes of section 3.5 (201 agent steps each)
 else:
     PRESET = "paper"        # the paper's protocol: 3M agent steps per run
+    RUN_STEPS = {}          # the preset's
     SEEDS = (0,)            # the paper has 3 seeds; (0, 1, 2) triples the cost
     JOBS = 2                # one run per core on a 2-core machine
     FIG2_EVERY = 250        # probe every 250th of the ~745K updates: ~3 000 points
@@ -635,7 +637,7 @@ print(f"  evaluations ({paper.total_steps // paper.eval_every + 1} x {paper.eval
 # for the preset you chose:
 
 # %%
-configs = [lsrl_lab.make_config(GAME, c, preset=PRESET, seed=s)
+configs = [lsrl_lab.make_config(GAME, c, preset=PRESET, seed=s, **RUN_STEPS)
            for c in CRITERIA for s in SEEDS]
 if LSRL_SMOKE:
     RUN_DIR = Path(tempfile.mkdtemp(prefix="lsrl-03-"))
@@ -643,7 +645,7 @@ else:
     RUN_DIR = Path("..") / "runs" / "lessons-atari-paper"
 # the None run of the first seed keeps the Fig. 2 record (criterion none's probe_every, section 4)
 probe_cfg = lsrl_lab.make_config(GAME, "none", preset=PRESET, seed=SEEDS[0], probe_every=FIG2_EVERY,
-                                 probe_batch=FIG2_BATCH, probe_recent=FIG2_RECENT)
+                                 probe_batch=FIG2_BATCH, probe_recent=FIG2_RECENT, **RUN_STEPS)
 configs = [probe_cfg if c.criterion == "none" and c.seed == SEEDS[0] else c for c in configs]
 others = [c for c in configs if c != probe_cfg]
 
@@ -713,18 +715,18 @@ print(f"\nfeature: sigma_f {rule.sigma_f}, check={rule.check!r} (at episode ends
 # How to read the logs:
 #
 # * **None** deploys after every update, so its cost equals its number of updates: one per 4 agent
-#   steps after the warm-up (smoke: (800 − 200) / 4 = 150; paper: (3M − 20K) / 4 = 745 000).
+#   steps after the warm-up (smoke: (500 − 200) / 4 = 75; paper: (3M − 20K) / 4 = 745 000).
 # * **FIX_n** switches when k mod n = 0 after learning has started (smoke n = 100, the paper's n = 1000).
 # * **Feature** with reset-checking (Sec. 4.3, the paper's recommended form) computes sim(B) only when
 #   an episode ends. On Pong an episode is a whole game (no lives), and a game can be long: the
 #   untrained agent here loses 0–21 in about 750 agent steps, and the paper notes that a Pong episode
 #   "may be trapped in loopy states and lead to an episode length of over 10000 steps". So a deployment
 #   is **forced** after `force_interval` agent steps without a check (paper preset: 10 000; smoke: 300,
-#   so that the mechanism shows within 800 steps). Forced switches count in the cost and are starred.
-#   In the smoke run the only game ends near step 760, and its one check finds sim(B) above σ_f,
-#   so Feature's switches are the forced ones (the check is the trace printed above).
+#   so that the mechanism shows within a smoke run). Forced switches count in the cost and are starred.
+#   A smoke run's 500 agent steps end before the first game does (about 750 steps), so Feature never
+#   checks there (its trace above is empty) and every one of its switches is a forced one.
 #
-# The smoke runs show mechanics only: 150 updates teach the network nothing, and in the smoke run
+# The smoke runs show mechanics only: 75 updates teach the network nothing, and in the smoke run
 # every evaluation game was lost 0–21 (return −21).
 #
 # ### 3.4 Reward and switching cost (Fig. 1 / Fig. 4 style)
@@ -914,7 +916,7 @@ plt.show()
 # section 2.2) a small update flips the action on many states at once, while the features, a
 # continuous function of the weights, move by the update's size.
 # But a smoke run is **too short to show the paper's claim itself**, which is about the whole of
-# training: 150 updates right after the warm-up, on 32 states, say nothing about whether the
+# training: 75 updates right after the warm-up, on 32 states, say nothing about whether the
 # fluctuation persists once the Q-values have separated. Only the full run (3M agent steps, 512
 # states, a probe every 250 updates) can show that; it draws the same figure with a running mean of
 # 20 probes.
@@ -1050,7 +1052,7 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 # `lsrl_lab/data/atari_human_random.csv` (`metrics.human_normalized_score`). Here the calls run on
 # this notebook's runs, read back from their folders as the benchmark's would be (in the full
 # version, on the finished benchmark in `runs/benchmark-atari-paper/` if there is one). With one game
-# and 800 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
+# and 500 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
 
 # %%
 shipped, shipped_budget = course.shipped_runs("atari")

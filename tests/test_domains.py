@@ -13,12 +13,15 @@ import lsrl_lab
 from lsrl_lab.errors import LsrlError
 
 DOMAINS = {
-    # env, the smoke preset's warm-up and budget, env steps at which the agent learns
-    "atari": dict(env="atari:Pong", learning_starts=200, total=800,
-                  update_steps=np.arange(204, 801, 4), updates_per_learn=1),
+    # env, the smoke preset's warm-up, the budget, env steps at which the agent learns. Pong runs 500 of the
+    # smoke preset's 800 agent steps (75 updates, not 150): every rule still shows both outcomes, and each
+    # of the suite's Pong runs costs half as much.
+    "atari": dict(env="atari:Pong", learning_starts=200, total=500,
+                  update_steps=np.arange(204, 501, 4), updates_per_learn=1),
     "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=2_000,
                    update_steps=np.arange(550, 2001, 50), updates_per_learn=50),
 }
+BUDGET = {"atari": {"total_steps": 500, "eval_every": 500}}
 OVERRIDES = {
     # SAC's KL threshold 1.5 nats is not reached within 2K steps; 0.05 shows both outcomes
     ("mujoco", "policy"): {"sigma_p": 0.05},
@@ -29,7 +32,7 @@ OVERRIDES = {
 def _config(domain, criterion, seed=0, **extra):
     d = DOMAINS[domain]
     return lsrl_lab.make_config(env=d["env"], criterion=criterion, preset="smoke", seed=seed,
-                                **{**OVERRIDES.get((domain, criterion), {}), **extra})
+                                **{**BUDGET.get(domain, {}), **OVERRIDES.get((domain, criterion), {}), **extra})
 
 
 @pytest.fixture(scope="module")

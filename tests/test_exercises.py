@@ -1,8 +1,9 @@
 """The exercise layer: exercises/ is generated from solutions/ (lsrl_lab.course) and checks itself (lsrl_lab.checks).
 
-Solutions must pass their checks; untouched exercises must fail every check with "not implemented
-yet"; build/check must notice edits on either side. The solution notebooks also run under nbmake:
-`LSRL_SMOKE=1 python -m pytest --nbmake solutions`.
+Untouched exercises must fail every check with "not implemented yet"; build/check must notice edits on
+either side. That the solutions pass their checks is nbmake's part: the README's test command runs every
+solution notebook (`--nbmake ... solutions`), a failed check raises in its cell, and the notebook twins
+equal their .py files (test_solution_notebook_twin_is_current), so the solutions are not run twice.
 """
 
 import json
@@ -81,14 +82,6 @@ def test_solution_layout(solution):
     text = solution.read_text(encoding="utf-8")
     assert "Wall time:** about" in text and "Try this" in text
     assert course.BEGIN in text and _check_calls(solution) >= 1
-
-
-@pytest.mark.parametrize("solution", SOLUTIONS, ids=NAMES)
-def test_solution_passes_its_checks(solution, smoke, capsys):
-    runpy.run_path(str(solution), run_name="__main__")
-    passed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("✓ ")]
-    assert len(passed) == _check_calls(solution), passed
-    assert all(" cases pass" in line for line in passed)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -7,6 +7,7 @@ folders hold the same numbers. This test reads the lesson sources (`notebooks/0N
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import re
@@ -240,7 +241,8 @@ def test_each_lesson_ends_with_an_answered_self_check(n):
 
 
 def test_smoke_and_quick_costs_quoted_match_the_presets():
-    smoke = make_config("atari:Pong", "none", "smoke")
+    run_steps = ast.literal_eval(re.search(r"RUN_STEPS = (\{[^}]*\})", lesson("03")).group(1))   # its smoke budget
+    smoke = make_config("atari:Pong", "none", "smoke", **run_steps)
     assert (f"smoke: ({smoke.total_steps} − {smoke.agent.learning_starts}) / {smoke.agent.replay_period} = "
             f"{(smoke.total_steps - smoke.agent.learning_starts) // smoke.agent.replay_period}") in prose(lesson("03"))
     quick = make_config("mujoco:Hopper", "none", "quick")
