@@ -491,8 +491,8 @@ for domain, (runs, d) in shipped.items():
         print("   t-tests: not yet (a criterion has fewer than 2 runs)")
 
 # %% [markdown]
-# **Reading the Atari line.** The criterion named best on Atari is not the one that learned best. The
-# cell below prints, per shipped Atari game, each criterion's R and switching cost, the reward test's
+# **Reading the Atari line.** The criterion named best on Atari is not named for learning best: no
+# criterion learned Pong at this budget. The cell below prints, per shipped Atari game, each criterion's R and switching cost, the reward test's
 # threshold, and the RSI that follows.
 
 # %%
@@ -514,7 +514,7 @@ for game, runs in (lsrl_lab.results.group_by_env(shipped["atari"][0]).items() if
               f"RSI = ln(max({c_hat:,.0f} / max({C:,.0f}, 1), 1)) = {rsi:.2f}")
 
 # %% [markdown]
-# Two features of Eq. 2 produce the Atari line, and neither says anything about learning. **The
+# Two features of Eq. 2 shape the Atari line, and neither says anything about learning. **The
 # reward test is passed trivially on Pong**: at 100K agent steps no criterion wins a point, None
 # included, so every run ends at R = −21 and clears the threshold (1 + 0.2)(−21) = −25.2; Pong's RSI
 # then ranks costs only (`results/README.md`, "What R can and cannot say at this budget"). **RSI's
@@ -523,12 +523,13 @@ for game, runs in (lsrl_lab.results.group_by_env(shipped["atari"][0]).items() if
 # that switched once. On Pong, Feature deployed 1 time in 100K agent steps and the text-form ablation
 # `info-text` never (its deployed network is still the random initialisation), and both score
 # ln(22,500 / 1) = 10.02 against None's 22,500 switches; Info in the authors' form switched 426 times
-# on Pong and scores ln(22,500 / 426) = 3.97. So the criterion printed best on Atari is the one that
-# (almost) never deployed, rewarded for that by a reward test that every policy passes; it is a
-# statement about switching behaviour, not the paper's finding that Feature keeps reward at a low
-# cost. Where the Breakout runs enter the average (Table 1 averages only over games that hold every
-# criterion, and the `atari` line above says which did), the reward test there is real: Feature's
-# 12 switches fail it (R 2.67 against 0.8 × 6.0 = 4.8, `results/README.md`). The paper's Atari reward
+# on Pong and scores ln(22,500 / 426) = 3.97. **Breakout's reward test is real**: Feature's 12 switches
+# fail it (R 2.67 against 0.8 × 6.0 = 4.8), so its Breakout RSI is 0 and its mean falls to 5.01, while
+# FIX (90 switches, R 6.67) and Info (240, R 6.0) pass; that is why FIX, not Feature, is printed best
+# over both games. The ablation `info-text`, which never deployed and whose random network happens to
+# score None's 6.0 on Breakout, would top both games at 10.02: a statement about switching behaviour,
+# not the paper's finding that Feature keeps reward at a low cost. Each Breakout R is one evaluation of
+# 3 games, and the paper's Atari reward
 # findings need its 3M agent steps (`results/README.md`).
 
 # %% [markdown]
@@ -662,13 +663,15 @@ else:
 #
 # </details>
 #
-# **Q4.** Why does a criterion that (almost) never switched get the best Atari RSI in the shipped runs?
+# **Q4.** Why do Feature on Pong (1 switch) and the `info-text` ablation (0 switches) get the highest
+# Atari RSI in the shipped runs, 10.02?
 #
 # <details><summary>Answer</summary>
 #
 # Two features of Eq. 2: on Pong every run, None included, ends at R = −21, so the reward test is passed
 # trivially; and costs are floored at one switch, so 0 and 1 switches both score ln(22,500) = 10.02. The
-# top of the Atari row ranks switching behaviour, not learning.
+# top of Pong's row ranks switching behaviour, not learning (on Breakout, where the test is real, Feature
+# fails it).
 #
 # </details>
 #

@@ -14,8 +14,8 @@ from lsrl_lab.errors import LsrlError
 
 DOMAINS = {
     # env, the smoke preset's warm-up, the budget, env steps at which the agent learns. Pong runs 500 of the
-    # smoke preset's 800 agent steps (75 updates, not 150): every rule still shows both outcomes, and each
-    # of the suite's Pong runs costs half as much.
+    # smoke preset's 800 agent steps (75 updates, not 150): each criterion's rule is still checked on its
+    # switch log, and each of the file's Pong runs costs about half as much.
     "atari": dict(env="atari:Pong", learning_starts=200, total=500,
                   update_steps=np.arange(204, 501, 4), updates_per_learn=1),
     "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=2_000,
