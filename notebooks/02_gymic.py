@@ -58,7 +58,8 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI).
 #
 # **Run time** (2-core CPU), set by one variable, `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`): about
-# 25–60 s (preset `smoke`, one seed; measured 24–35 s on a busy 2-core machine). `quick`, the
+# 1–2 min (preset `smoke`, one seed; measured on 2026-12-17 on a 2-core VM beside two background
+# trainings: 75 s alone, 124 s under `pytest --nbmake -n 2` beside another lesson). `quick`, the
 # default: preset `quick` (40K env steps per run), one seed, all six criteria, two runs at a time —
 # a few minutes. `paper`, an explicit opt-in: the paper's protocol (preset `paper`, 3 seeds) plus one
 # extra feature run, **about 25 minutes** (measured: 25.4 min for the whole notebook under nbmake on
@@ -112,7 +113,7 @@ else:
     CONST_EPISODES = 400
 RARE_SIGMA_F = 0.5            # sigma_f of the rarely-switching recording in section 5
 print(f"budget {BUDGET!r}: preset {PRESET!r}, seeds {SEEDS}, jobs {JOBS};",
-      {"smoke": "about 25-60 s on a 2-core CPU", "quick": "a few minutes"}.get(BUDGET, "about 25 min on a "
+      {"smoke": "about 1-2 min on a 2-core CPU", "quick": "a few minutes"}.get(BUDGET, "about 25 min on a "
                                                                               "2-core CPU"),
       "(an estimate for your budget is printed before training starts)")
 

@@ -64,10 +64,12 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # criteria, `compare`, run folders). Some familiarity with DQN on Atari helps.
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
-# default): about 60–90 s on a quiet machine (preset `smoke`: 800 agent steps per run, one seed;
-# measured 56–74 s under nbmake on a shared 2-core machine; 213–233 s with four other busy processes).
-# Section 3.5's fixed-policy Pong episodes are 6 of them in `smoke` (13 s of those 213 s) and 12 in
-# `quick` (29 s measured, same load). `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
+# default) train the same runs (preset `smoke` cut to 500 agent steps, one seed): `smoke` one at a time
+# in this process (it is the budget of `pytest --nbmake -n 2`, which runs two notebooks at once), `quick`
+# two at a time. Measured on 2026-12-17 on a 2-core VM beside two background trainings: 111 s for the
+# whole notebook with two runs at a time, 207 s with one core, 257 s under nbmake beside lesson 04.
+# Section 3.5's fixed-policy Pong episodes are 6 of them in `smoke` (11–18 s of those) and 12 in
+# `quick`. `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
 # (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 33–36 hours** on a 2-core CPU
 # (None and its Fig. 2 probes first, ≈ 17 h; then FIX and Feature side by side, ≈ 16.4 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
@@ -112,7 +114,8 @@ if LSRL_SMOKE:
     PRESET = "smoke"        # seconds per run; shows mechanics, not learning
     RUN_STEPS = {"total_steps": 500, "eval_every": 500}   # the smoke preset's 800 agent steps cut to 500: 75 updates
     SEEDS = (0,)
-    JOBS = min(2, os.cpu_count() or 1)   # runs at a time (separate processes)
+    JOBS = 1 if BUDGET == "smoke" else min(2, os.cpu_count() or 1)   # runs at a time; 1 trains in this
+    #   process: a smoke run takes seconds, a worker process ~7 s of imports (torch's among them)
     FIG2_EVERY = 1          # probe every update ...
     FIG2_BATCH = 32         # ... on this many recent states (paper: 512)
     FIG2_RECENT = 500       # drawn from this many most recent transitions (paper: 10 000)
@@ -130,7 +133,7 @@ else:
     INFO_EPISODES = 30
 print(f"budget {BUDGET!r}:", f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
       f" jobs {JOBS}, {INFO_EPISODES} Pong episodes in section 3.5;",
-      "about 60-90 s on a quiet 2-core CPU (quick: about 15 s more)" if LSRL_SMOKE else
+      "about 2-3.5 min on a 2-core CPU" if LSRL_SMOKE else
       "about 33-36 h on a 2-core CPU: 3M agent steps per run, ~16.4 h of one core each "
       "(section 3.1 prints an estimate for this machine before training)")
 

@@ -59,9 +59,11 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # experiment sections. SAC itself at the level of Sec. 3 of the paper (the two losses).
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`: `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
-# default) take about 1–1.5 min (preset `smoke`, one task, one
-# seed: six runs of ≈ 9 s and a shorter seventh; measured under nbmake: 68–74 s with at most one
-# other busy process on the machine, 96–107 s while two other jobs ran). `paper`, an explicit opt-in, runs
+# default) train the same runs (preset `smoke` cut to 1 250 env steps, one task, one seed: six runs and
+# two for section 3.4), `smoke` one at a time in this process (the budget of `pytest --nbmake -n 2`,
+# which runs two notebooks at once), `quick` two at a time: measured on 2026-12-17 on a 2-core VM beside
+# two background trainings, 90 s for the whole notebook with two runs at a time, 208 s with one core,
+# 242 s under nbmake beside lesson 03. `paper`, an explicit opt-in, runs
 # the paper's protocol — six tasks × six criteria × three seeds = 108 runs of 1.5M env steps — and
 # that takes **days**: one run costs 2.3–3.2 hours of one core on this machine (2.3 h as the compute
 # bound on a quiet machine, up to 3.2 h under load; section 5 gives the measurements), so 108 runs two
@@ -105,7 +107,8 @@ if LSRL_SMOKE:
     RUN_STEPS = {"total_steps": 1_250}   # the smoke preset's 2K cut to 15 bursts of 50 updates: ~10-20 s a run
     TASKS = ("Hopper",)
     SEEDS = (0,)
-    JOBS = min(2, os.cpu_count() or 1)   # runs at a time (separate processes)
+    JOBS = 1 if BUDGET == "smoke" else min(2, os.cpu_count() or 1)   # runs at a time; 1 trains in this
+    #   process: a smoke run takes seconds, a worker process ~7 s of imports (torch's among them)
     SLICE_STEPS = 300         # env steps of learning in the timing slice of section 3.1
     ENV_TIMING_STEPS = 500    # random env steps per task in the tour of section 1
 else:
@@ -120,7 +123,7 @@ LOW_SIGMA_P = 0.05            # the lowered KL threshold (nats) of section 3.4, 
 LOW_SIGMA_P_STEPS = 1_250     # K of that extra smoke-preset run, in env steps
 RENDER = bool(os.environ.get("MUJOCO_GL"))   # draw the tasks only if a GL backend was chosen (section 1)
 print(f"budget {BUDGET!r}:", f"run: preset {PRESET!r}, tasks {TASKS}, seeds {SEEDS}, jobs {JOBS};",
-      "about 1-1.5 min on a 2-core CPU" if LSRL_SMOKE else
+      "about 1.5-3.5 min on a 2-core CPU" if LSRL_SMOKE else
       "days on a 2-core CPU (section 3.1 prints an estimate before training starts)")
 
 # %%
