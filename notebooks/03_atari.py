@@ -69,7 +69,8 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # two at a time. Measured on 2026-12-17 on a 2-core VM beside two background trainings: 111 s for the
 # whole notebook with two runs at a time, 207 s with one core, 257 s under nbmake beside lesson 04.
 # Section 3.5's fixed-policy Pong episodes are 6 of them in `smoke` (11–18 s of those) and 12 in
-# `quick`. `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent steps per run** — for None
+# `quick`. `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent
+# steps per run** — for None
 # (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 33–36 hours** on a 2-core CPU
 # (None and its Fig. 2 probes first, ≈ 17 h; then FIX and Feature side by side, ≈ 16.4 h). That is
 # the compute bound of a paper run from costs measured on this CPU by
@@ -112,7 +113,7 @@ GAME = "atari:Pong"                     # the game of Fig. 2
 CRITERIA = ("none", "fix", "feature")   # three of the six; section 5 runs all six
 if LSRL_SMOKE:
     PRESET = "smoke"        # seconds per run; shows mechanics, not learning
-    RUN_STEPS = {"total_steps": 500, "eval_every": 500}   # the smoke preset's 800 agent steps cut to 500: 75 updates
+    RUN_STEPS = {"total_steps": 500, "eval_every": 500}   # the preset's 800 agent steps cut to 500: 75 updates
     SEEDS = (0,)
     JOBS = 1 if BUDGET == "smoke" else min(2, os.cpu_count() or 1)   # runs at a time; 1 trains in this
     #   process: a smoke run takes seconds, a worker process ~7 s of imports (torch's among them)

@@ -492,8 +492,8 @@ for domain, (runs, d) in shipped.items():
 
 # %% [markdown]
 # **Reading the Atari line.** The criterion named best on Atari is not named for learning best: no
-# criterion learned Pong at this budget. The cell below prints, per shipped Atari game, each criterion's R and switching cost, the reward test's
-# threshold, and the RSI that follows.
+# criterion learned Pong at this budget. The cell below prints, per shipped Atari game, each
+# criterion's R and switching cost, the reward test's threshold, and the RSI that follows.
 
 # %%
 for game, runs in (lsrl_lab.results.group_by_env(shipped["atari"][0]).items() if "atari" in shipped else []):
