@@ -96,7 +96,7 @@ SHORT_THREAD_RUNS = {
 def test_two_torch_threads_give_the_same_run_as_one(env, monkeypatch):
     """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
     kernels split rows, not sums, so every switch, statistic and return is bit-identical. On Pong the
-    evaluations (two full games per run, most of the pair's 130 s in a clean-clone CI run; 18 s without them)
+    evaluations (two full games per run, most of the pair's 130 s in a clean-clone CI run; 18 s alone without them)
     are left out: they use the same batch-of-1 forward pass that every training step's action takes."""
     if env.startswith("atari:"):
         monkeypatch.setattr("lsrl_lab.loop.evaluate", lambda agent, env, episodes, seed: 0.0)

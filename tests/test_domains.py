@@ -21,7 +21,7 @@ DOMAINS = {
     "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=2_000,
                    update_steps=np.arange(550, 2001, 50), updates_per_learn=50),
 }
-BUDGET = {"atari": {"total_steps": 500, "eval_every": 500}}
+BUDGET = {"atari": {"total_steps": DOMAINS["atari"]["total"], "eval_every": DOMAINS["atari"]["total"]}}
 OVERRIDES = {
     # SAC's KL threshold 1.5 nats is not reached within 2K steps; 0.05 shows both outcomes
     ("mujoco", "policy"): {"sigma_p": 0.05},
