@@ -18,10 +18,12 @@ DOMAINS = {
     # switch log, and each of the file's Pong runs costs about half as much.
     "atari": dict(env="atari:Pong", learning_starts=200, total=500,
                   update_steps=np.arange(204, 501, 4), updates_per_learn=1),
-    "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=2_000,
-                   update_steps=np.arange(550, 2001, 50), updates_per_learn=50),
+    # Hopper runs 1,250 of the smoke preset's 2K env steps (15 bursts of 50 updates, not 30), as lesson 04 does.
+    "mujoco": dict(env="mujoco:Hopper", learning_starts=500, total=1_250,
+                   update_steps=np.arange(550, 1251, 50), updates_per_learn=50),
 }
-BUDGET = {"atari": {"total_steps": DOMAINS["atari"]["total"], "eval_every": DOMAINS["atari"]["total"]}}
+BUDGET = {"atari": {"total_steps": DOMAINS["atari"]["total"], "eval_every": DOMAINS["atari"]["total"]},
+          "mujoco": {"total_steps": DOMAINS["mujoco"]["total"]}}
 OVERRIDES = {
     # SAC's KL threshold 1.5 nats is not reached within 2K steps; 0.05 shows both outcomes
     ("mujoco", "policy"): {"sigma_p": 0.05},
@@ -206,7 +208,7 @@ def test_run_record_carries_the_mujoco_version(runs, tmp_path):
     assert r.versions["mujoco"] == metadata.version("mujoco")
     back = load_run(save_run(r, tmp_path / run_name(r.config)))
     assert back.versions["mujoco"] == r.versions["mujoco"] and back.config == r.config
-    assert (tmp_path / "mujoco-Hopper-none-smoke-seed0").is_dir()
+    assert (tmp_path / run_name(r.config)).is_dir() and run_name(r.config).startswith("mujoco-Hopper-none-smoke-seed0-")
 
 
 def test_mujoco_writes_no_log_file_into_the_working_folder(tmp_path, monkeypatch):

@@ -21,6 +21,7 @@ from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
 from ..interface import POLICY_LAYER
 from ..replay import PrioritizedReplay
+from .adam import make_adam
 from .networks import ENCODERS, PRECISIONS, DuelingC51, autocast, make_encoder, pick_network
 
 
@@ -33,7 +34,7 @@ class RainbowConfig:
     adam_eps: float = 1.5e-4
     """Adam epsilon."""
     fused_adam: bool = True
-    """Use torch's fused Adam kernel (same maths, faster on CPU where available)."""
+    """Use torch's fused Adam kernel (same maths, faster on CPU where available; agents/adam.py)."""
     minibatch_size: int = 32
     """Transitions per gradient update."""
     gamma: float = 0.99
@@ -168,8 +169,7 @@ class RainbowAgent:
             net.to(self.device)
         self._deployed_params = list(self.deployed.parameters())
         self._online_params = list(self.online.parameters())
-        kwargs = {"fused": True} if config.fused_adam else {}
-        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, eps=config.adam_eps, **kwargs)
+        self.optimizer = make_adam(self.online.parameters(), config.lr, config.adam_eps, config.fused_adam)
         self.support = torch.linspace(config.v_min, config.v_max, config.atoms, device=self.device)
         rng = np.random.default_rng(seed)
         self.replay = PrioritizedReplay(

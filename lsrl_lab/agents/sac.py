@@ -40,6 +40,7 @@ from ..devices import to_device
 from ..errors import is_count, require
 from ..interface import FEATURE_LAYERS, POLICY_LAYER
 from ..replay import Batch, UniformReplay
+from .adam import make_adam
 from .networks import MLPEncoder, mlp, pick_network
 
 LOG2 = math.log(2.0)
@@ -83,7 +84,7 @@ class SACConfig:
     stack: int = 1
     """States stacked into one observation (MuJoCo: 1)."""
     fused_adam: bool = True
-    """Use torch's fused Adam kernel (same maths, faster on CPU where available)."""
+    """Use torch's fused Adam kernel (same maths, faster on CPU where available; agents/adam.py)."""
     init: str = "xavier"
     """Initial weights: "xavier" (Xavier-uniform, zero biases: the authors' code) or "torch" (PyTorch's default)."""
     log_prob: str = "env"
@@ -256,9 +257,8 @@ class SACAgent:
         self._deployed_layers = self.deployed.linear_layers()
         self._critic_params = list(self.q1.parameters()) + list(self.q2.parameters())
         self._target_params = list(self.q1_target.parameters()) + list(self.q2_target.parameters())
-        kwargs = {"fused": True} if config.fused_adam else {}
-        self.actor_optimizer = torch.optim.Adam(self._online_params, lr=config.lr, **kwargs)
-        self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=config.lr, **kwargs)
+        self.actor_optimizer = make_adam(self._online_params, config.lr, fused=config.fused_adam)
+        self.critic_optimizer = make_adam(self._critic_params, config.lr, fused=config.fused_adam)
 
         self.rng = rng  # warm-up actions
         # the actors' sampling; it draws on the CPU, so a seed gives the same noise on any device
