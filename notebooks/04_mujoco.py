@@ -59,7 +59,7 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # experiment sections. SAC itself at the level of Sec. 3 of the paper (the two losses).
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`: `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
-# default) train the same runs (preset `smoke` cut to 1 250 env steps, one task, one seed: six runs and
+# default) train the same runs (preset `smoke` cut to 1 000 env steps, one task, one seed: six runs and
 # two for section 3.4), `smoke` one at a time in this process (the budget of `pytest --nbmake -n 2`,
 # which runs two notebooks at once), `quick` two at a time: measured on 2026-12-17 on a 2-core VM beside
 # two background trainings, 90 s for the whole notebook with two runs at a time, 208 s with one core,
@@ -104,7 +104,7 @@ CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")   # the pa
 DEMO_TASK = "Hopper"          # the task of sections 2-3 (short falls, cheap resets)
 if LSRL_SMOKE:
     PRESET = "smoke"          # 500 warm-up env steps, small batches B, FIX_100
-    RUN_STEPS = {"total_steps": 1_250}   # the smoke preset's 2K cut to 15 bursts of 50 updates: ~10-20 s a run
+    RUN_STEPS = {"total_steps": 1_000}   # the smoke preset's 2K cut to 10 bursts of 50 updates: ~10 s a run
     TASKS = ("Hopper",)
     SEEDS = (0,)
     JOBS = 1 if BUDGET == "smoke" else min(2, os.cpu_count() or 1)   # runs at a time; 1 trains in this
@@ -120,7 +120,7 @@ else:
     SLICE_STEPS = 2_000
     ENV_TIMING_STEPS = 5_000
 LOW_SIGMA_P = 0.05            # the lowered KL threshold (nats) of section 3.4, to show the mechanics
-LOW_SIGMA_P_STEPS = 1_250     # K of that extra smoke-preset run, in env steps
+LOW_SIGMA_P_STEPS = 1_000     # K of that extra smoke run (RUN_STEPS' K: the σ_p = 1.5 run is reused)
 RENDER = bool(os.environ.get("MUJOCO_GL"))   # draw the tasks only if a GL backend was chosen (section 1)
 print(f"budget {BUDGET!r}:", f"run: preset {PRESET!r}, tasks {TASKS}, seeds {SEEDS}, jobs {JOBS};",
       "about 1.5-3.5 min on a 2-core CPU" if LSRL_SMOKE else
@@ -496,7 +496,7 @@ print(f"{len(pairs)} transitions: {len(set(keys_xa))} distinct hashed [x; a] pai
 # Each run's frozen config comes from `make_config`; the smoke preset shortens the warm-up to 500 env
 # steps and uses smaller batches B (64 states from the last 1 000) and FIX_100, so that every
 # criterion has something to do in a short run; at the smoke budget the lesson cuts the preset's 2 000
-# env steps to 1 250 (`RUN_STEPS`), 15 bursts of 50 updates. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
+# env steps to 1 000 (`RUN_STEPS`), 10 bursts of 50 updates. σ_p = 1.5 and σ_f = 0.90 are the MuJoCo values
 # of every preset.
 
 # %%
@@ -717,7 +717,7 @@ print(f"replaying sigma_p = {LOW_SIGMA_P} on the sigma_p = {mech_default.criteri
 # the measured cost of the None run (the library's default) and Ĉ = K − warm-up, the paper's MuJoCo
 # convention ("RSI (C=K)"; FIX_1000's RSI of 6.91 = ln 1000 in Table 1 is that convention; the whole
 # account: [protocol §1, the cost convention](../docs/protocol.md#the-cost-convention)). With
-# `LSRL_SMOKE=1` the rewards of 1 250-step runs mean nothing; the costs already show the ordering.
+# `LSRL_SMOKE=1` the rewards of 1 000-step runs mean nothing; the costs already show the ordering.
 
 # %%
 table = {}
@@ -793,7 +793,7 @@ for r in sorted((r for r in shipped if r.config.criterion == "policy"), key=lamb
 # in return units, so a run that learns less also moves less: read it next to R, not alone.
 #
 # Next, the same figure from the runs this notebook trained, at your budget. In smoke mode it has one
-# task and 1 250 env steps: its reward curves are noise; the costs show each criterion's mechanics only.
+# task and 1 000 env steps: its reward curves are noise; the costs show each criterion's mechanics only.
 
 # %%
 caption = {"smoke": "smoke budget: noise, not a finding", "quick": "quick budget: smoke-sized runs, not a finding"}

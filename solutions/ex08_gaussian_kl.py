@@ -87,7 +87,7 @@ plt.show()
 
 # %%
 config = lsrl_lab.make_config("mujoco:Hopper", "policy", preset="smoke", seed=0, sigma_p=0.05,
-                              **({"total_steps": 1_250} if LSRL_SMOKE else {}))
+                              **({"total_steps": 1_000} if LSRL_SMOKE else {}))
 library_run = lsrl_lab.train(config, progress=False)
 with checks.plugged_in(policy, "gaussian_kl", kl):
     your_run = lsrl_lab.train(config, progress=False)
