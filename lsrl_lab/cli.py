@@ -31,7 +31,7 @@ PRESETS = ("paper", "learn", "quick", "smoke")
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 """criteria.available(), in the paper's order."""
 SET_NAMES = {
-    "run (every domain)": "total_steps eval_every eval_episodes checkpoint_every",
+    "run (every domain)": "total_steps eval_every eval_episodes eval_max_steps checkpoint_every",
     "agent, gymic and atari (Rainbow)": "lr adam_eps fused_adam minibatch_size gamma multi_step atoms v_min "
                                         "v_max replay_capacity priority_exponent beta_start replay_period "
                                         "learning_starts target_update grad_clip bonus bonus_hash_dim "

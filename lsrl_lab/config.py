@@ -46,6 +46,10 @@ class RunSettings:
     """Env steps between evaluations of the deployed policy."""
     eval_episodes: int = 100
     """Episodes per evaluation (Atari: full games)."""
+    eval_max_steps: int = 0
+    """Cap on each evaluation episode, in env steps (0: none but the env's own limit, Atari's 108K frames).
+    Only Atari's smoke preset sets one: an untrained agent's game of Pong lasts about 760 agent steps, most
+    of a smoke run's time, and a smoke run shows mechanics, not returns (a cut game scores what was played)."""
     checkpoint_every: int = field(default=0, compare=False)
     """Env steps between checkpoints of the whole run state (0: none); see docs/checkpoints.md. How a run
     is saved, not what it is: configs that differ only here are equal, share a run folder name, and a
@@ -58,6 +62,8 @@ class RunSettings:
         require(self.total_steps < MAX_STEPS and self.eval_episodes < MAX_EVAL_EPISODES,
                 f"total_steps must be below {MAX_STEPS:,} and eval_episodes below {MAX_EVAL_EPISODES} "
                 f"(so that every evaluation episode has a seed of its own)")
+        require(is_count(self.eval_max_steps, 0),
+                f"eval_max_steps must be an integer >= 0 env steps, got {self.eval_max_steps!r} (0: no cap)")
         require(is_count(self.checkpoint_every, 0),
                 f"checkpoint_every must be an integer >= 0 env steps, got {self.checkpoint_every!r} (0 turns them off)")
 
@@ -120,8 +126,9 @@ PRESETS: dict[str, dict[str, Preset]] = {
                         RainbowConfig(learning_starts=20_000, target_update=8_000, encoder="nature_cnn",
                                       stream_hidden=512),
                         {"none": {"probe_every": 100}}),
-        # Seconds per run (CI, the lesson): about 150 updates, one full game at the start and the end.
-        "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1),
+        # Seconds per run (CI, the lesson): about 150 updates; one game at the start and the end, each cut
+        # after 200 agent steps (an untrained agent's full game of Pong takes about 760).
+        "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1, eval_max_steps=200),
                         RainbowConfig(learning_starts=200, target_update=200, replay_capacity=2_000,
                                       encoder="nature_cnn", stream_hidden=512),
                         _small_batches(batch_size=32, recent=500)),

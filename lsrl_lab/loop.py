@@ -59,20 +59,22 @@ def eval_seed(seed: int, step: int, episode: int) -> int:
     return ((seed + 1) * MAX_STEPS + step) * MAX_EVAL_EPISODES + episode
 
 
-def evaluate(agent: Agent, env, episodes: int, seed: int) -> float:
+def evaluate(agent: Agent, env, episodes: int, seed: int, max_steps: int = 0) -> float:
     """Mean return of the deployed policy (greedy / deterministic) over `episodes` episodes (protocol §5).
 
-    `env` is the evaluation env: on Atari it plays full games (no life-loss terminal).
+    `env` is the evaluation env: on Atari it plays full games (no life-loss terminal). `max_steps` > 0
+    cuts each episode after that many env steps (`RunSettings.eval_max_steps`, set by the Atari smoke
+    preset only); its return is then that of the part played.
     """
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)
     total = 0.0
     for i in range(episodes):
         frame, _ = env.reset(seed=seed + i)
-        obs, done = stacker.reset(frame), False
+        obs, done, steps = stacker.reset(frame), False, 0
         while not done:
             frame, reward, terminated, truncated, _ = env.step(agent.act(obs, deterministic=True))
-            total += float(reward)
-            done = terminated or truncated
+            total, steps = total + float(reward), steps + 1
+            done = terminated or truncated or steps == max_steps
             obs = stacker.push(frame)
     return total / episodes
 
@@ -132,8 +134,8 @@ def _metrics_row(metrics, s: LoopState, agent: Agent, wall: float, evaluated: bo
 
 
 def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, eval_every: int,
-        eval_episodes: int, seed: int = 0, progress=None, checkpoints=None, metrics=None,
-        metrics_every: int = 1_000) -> LoopResult:
+        eval_episodes: int, eval_max_steps: int = 0, seed: int = 0, progress=None, checkpoints=None,
+        metrics=None, metrics_every: int = 1_000) -> LoopResult:
     """Alg. 1 for k = 1 .. total_steps; `progress` is a tqdm-like bar or None.
 
     The agent acts with `act(obs)` (SAC samples from the deployed actor; Rainbow is greedy) and is
@@ -151,7 +153,7 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
     if resumed is None:
         frame, _ = env.reset(seed=seed)
         s = LoopState(k=0, h=0, obs=stacker.reset(frame))
-        s.curve.append((0, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, 0, 0))))
+        s.curve.append((0, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, 0, 0), eval_max_steps)))
     else:
         s = restore(resumed[1], agent, criterion, env, rng)
         stacker.obs[:] = s.obs
@@ -191,7 +193,7 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
             s.obs, s.h = stacker.push(frame), s.h + 1
         evaluated = k % eval_every == 0 or k == total_steps
         if evaluated:
-            s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, k, 0))))
+            s.curve.append((k, evaluate(agent, eval_env, eval_episodes, eval_seed(seed, k, 0), eval_max_steps)))
         s.k = k
         if metrics is not None and (evaluated or k % metrics_every == 0):
             _metrics_row(metrics, s, agent, time.perf_counter() - start, evaluated)

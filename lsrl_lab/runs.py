@@ -128,7 +128,10 @@ def run_name(config: Config) -> str:
     # the digest takes the cadence at the preset's value: no cadence changes a name, and the names made
     # before the cadence left the run's identity stay what they were
     named = dataclasses.replace(config, run=dataclasses.replace(config.run, checkpoint_every=preset.run.checkpoint_every))
-    digest = hashlib.sha1(json.dumps(named.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+    settings = named.to_dict()
+    if not settings["run"]["eval_max_steps"]:   # uncapped: the names made before the cap existed stay
+        del settings["run"]["eval_max_steps"]
+    digest = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
     return f"{name}-{digest}"
 
 
@@ -202,7 +205,8 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
             criterion = criterion or config.make_criterion()
             out = run_loop(agent, criterion, env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
-                           eval_episodes=config.eval_episodes, seed=config.seed, progress=bar,
+                           eval_episodes=config.eval_episodes, eval_max_steps=config.run.eval_max_steps,
+                           seed=config.seed, progress=bar,
                            checkpoints=checkpoints, metrics=metrics)
     finally:
         if bar is not progress:

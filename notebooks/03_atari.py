@@ -601,7 +601,8 @@ print(f"          policy check {policy_check_s * 1e3:.0f} ms, feature check {fea
 # From these, the cost of any run: every agent step pays env + acting (+ hashing for Visitation and
 # Info), every 4th step after the warm-up an update, a periodic criterion (Policy, by default every
 # 32 agent steps) a check on its batch; Feature's reset-checking checks only at game ends (minutes
-# over a run). Evaluations play full games with env + acting per step.
+# over a run). Evaluations play full games (the smoke preset's cut after 200 agent steps) with env +
+# acting per step.
 
 # %%
 check_s = {"policy": policy_check_s, "feature": feature_check_s}   # one check on 512 states
@@ -609,7 +610,7 @@ check_s = {"policy": policy_check_s, "feature": feature_check_s}   # one check o
 
 def run_seconds(cfg, eval_game_steps=game_steps):
     """Seconds one run of `cfg` takes on this machine, from the measurements above; evaluation games
-    are taken to last `eval_game_steps` agent steps."""
+    are taken to last `eval_game_steps` agent steps, or the preset's cap (`eval_max_steps`) if lower."""
     k = cfg.total_steps
     learning = max(k - cfg.agent.learning_starts, 0)
     total = k * (env_s + act_s + per_step_rule_s.get(cfg.criterion, 0.0))
@@ -618,7 +619,8 @@ def run_seconds(cfg, eval_game_steps=game_steps):
     if getattr(rule, "check", None) == "periodic":
         total += learning / rule.check_every * check_s[cfg.criterion] * rule.batch_size / 512
     evals = k // cfg.eval_every + 1
-    return total + evals * cfg.eval_episodes * eval_game_steps * (env_s + act_s)
+    game = min(eval_game_steps, cfg.run.eval_max_steps or eval_game_steps)
+    return total + evals * cfg.eval_episodes * game * (env_s + act_s)
 
 
 paper_cfgs = {c: lsrl_lab.make_config(GAME, c, preset="paper") for c in lsrl_lab.criteria.available()}
@@ -730,8 +732,9 @@ print(f"\nfeature: sigma_f {rule.sigma_f}, check={rule.check!r} (at episode ends
 #   A smoke run's 500 agent steps end before the first game does (about 750 steps), so Feature never
 #   checks there (its trace above is empty) and every one of its switches is a forced one.
 #
-# The smoke runs show mechanics only: 75 updates teach the network nothing, and in the smoke run
-# every evaluation game was lost 0–21 (return −21).
+# The smoke runs show mechanics only: 75 updates teach the network nothing, and the smoke preset cuts
+# each evaluation game after 200 agent steps (`eval_max_steps`; a full game of this agent lasts about
+# 750), so an evaluation return is the score of the first few points, not of a game.
 #
 # ### 3.4 Reward and switching cost (Fig. 1 / Fig. 4 style)
 #

@@ -93,13 +93,10 @@ SHORT_THREAD_RUNS = {
 
 
 @pytest.mark.parametrize("env", list(SHORT_THREAD_RUNS))
-def test_two_torch_threads_give_the_same_run_as_one(env, monkeypatch):
+def test_two_torch_threads_give_the_same_run_as_one(env):
     """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
-    kernels split rows, not sums, so every switch, statistic and return is bit-identical. On Pong the
-    evaluations (two full games per run, most of the pair's 130 s in a clean-clone CI run; 18 s alone without them)
-    are left out: they use the same batch-of-1 forward pass that every training step's action takes."""
-    if env.startswith("atari:"):
-        monkeypatch.setattr("lsrl_lab.loop.evaluate", lambda agent, env, episodes, seed: 0.0)
+    kernels split rows, not sums, so every switch, statistic and return is bit-identical (on Pong the
+    evaluation games too, cut at the smoke preset's 200 agent steps)."""
     cfg = lsrl_lab.make_config(env, "policy", preset="smoke", **SHORT_THREAD_RUNS[env])
     one = lsrl_lab.train(cfg, progress=False, torch_threads=1)
     two = lsrl_lab.train(cfg, progress=False, torch_threads=2)

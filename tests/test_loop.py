@@ -172,6 +172,33 @@ def test_loop_logs_game_returns_across_life_losses_and_evaluates_deterministical
     # 3 eval steps at k = 0, 12 acted deterministically; the 12 training steps did not
     assert agent.flags == [True] * 3 + [False] * 12 + [True] * 3
 
+def test_eval_max_steps_cuts_each_evaluation_episode():
+    """ThreeStepEnv pays 1 per step and ends at step 3: a cap of 2 scores 2 per episode, no cap 3."""
+    from lsrl_lab.loop import evaluate
+    agent = DeterministicFlagAgent()
+    assert evaluate(agent, ThreeStepEnv(), episodes=2, seed=0) == 3.0
+    assert evaluate(agent, ThreeStepEnv(), episodes=2, seed=0, max_steps=2) == 2.0
+    assert evaluate(agent, ThreeStepEnv(), episodes=2, seed=0, max_steps=5) == 3.0   # the env ends first
+    out = run(agent, ScriptedCriterion(()), LivesEnv(), ThreeStepEnv(), total_steps=6, eval_every=100,
+              eval_episodes=1, eval_max_steps=1)
+    np.testing.assert_array_equal(out.eval_curve, [[0, 1.0], [6, 1.0]])
+
+
+def test_the_cap_is_part_of_a_run_and_an_uncapped_name_is_unchanged():
+    capped = lsrl_lab.make_config("atari:Pong", "none", preset="smoke")
+    assert capped.run.eval_max_steps == 200
+    assert lsrl_lab.make_config("gymic", "none", preset="smoke").run.eval_max_steps == 0
+    assert lsrl_lab.runs.run_name(capped) == "atari-Pong-none-smoke-seed0"
+    assert lsrl_lab.runs.run_name(lsrl_lab.make_config("atari:Pong", "none", preset="smoke", eval_max_steps=0)) \
+        != "atari-Pong-none-smoke-seed0"
+    # folders named before the field existed (here a shipped override run) keep their names
+    name = "atari-Pong-info-quick-seed0-b84cd01f"
+    shipped = load_run(os.path.join(os.path.dirname(__file__), "..", "results", "atari", name))
+    assert lsrl_lab.runs.run_name(shipped.config) == name
+    with pytest.raises(LsrlError, match="eval_max_steps must be an integer >= 0"):
+        lsrl_lab.make_config("gymic", "none", preset="smoke", eval_max_steps=-1)
+
+
 # ====================================================================== part 2: smoke runs on GYMIC
 
 LEARNING_STARTS, TOTAL, PERIOD = 400, 2_000, 4   # the smoke preset's warm-up, budget, replay_period
