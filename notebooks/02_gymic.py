@@ -58,8 +58,8 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # **Prerequisites.** Lesson 01 (Algorithm 1, the six criteria, RSI).
 #
 # **Run time** (2-core CPU), set by one variable, `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`): about
-# 1–2 min (preset `smoke`, one seed; measured on 2026-12-17 on a 2-core VM beside two background
-# trainings: 75 s alone, 124 s under `pytest --nbmake -n 2` beside another lesson). `quick`, the
+# 1–2 min (preset `smoke`, one seed; measured on 2026-12-17 on a 2-core VM with nothing else running:
+# 54 s under `pytest --nbmake -n 2` beside another lesson). `quick`, the
 # default: preset `quick` (40K env steps per run), one seed, all six criteria, two runs at a time —
 # a few minutes. `paper`, an explicit opt-in: the paper's protocol (preset `paper`, 3 seeds) plus one
 # extra feature run, **about 25 minutes** (measured: 25.4 min for the whole notebook under nbmake on

@@ -64,12 +64,11 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # criteria, `compare`, run folders). Some familiarity with DQN on Atari helps.
 #
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`. `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
-# default) train the same runs (preset `smoke` cut to 500 agent steps, one seed): `smoke` one at a time
+# default) train the same runs (preset `smoke` cut to 400 agent steps, one seed): `smoke` one at a time
 # in this process (it is the budget of `pytest --nbmake -n 2`, which runs two notebooks at once), `quick`
-# two at a time. Measured on 2026-12-17 on a 2-core VM beside two background trainings: 111 s for the
-# whole notebook with two runs at a time, 207 s with one core, 257 s under nbmake beside lesson 04.
-# Section 3.5's fixed-policy Pong episodes are 6 of them in `smoke` (11–18 s of those) and 12 in
-# `quick`. `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent
+# two at a time. Measured on 2026-12-17 on a 2-core VM with nothing else running: 88 s for the whole
+# notebook under nbmake beside lesson 04 (a background training on the other core made the same notebook
+# take 119 s alone). Section 3.5's fixed-policy Pong episodes are 4 of them in `smoke` and 12 in `quick`. `paper`, an explicit opt-in, runs the paper's protocol on Pong — preset `paper`, **3M agent
 # steps per run** — for None
 # (which also records Fig. 2), FIX_1000 and Feature, one seed: **about 33–36 hours** on a 2-core CPU
 # (None and its Fig. 2 probes first, ≈ 17 h; then FIX and Feature side by side, ≈ 16.4 h). That is
@@ -113,7 +112,7 @@ GAME = "atari:Pong"                     # the game of Fig. 2
 CRITERIA = ("none", "fix", "feature")   # three of the six; section 5 runs all six
 if LSRL_SMOKE:
     PRESET = "smoke"        # seconds per run; shows mechanics, not learning
-    RUN_STEPS = {"total_steps": 500, "eval_every": 500}   # the preset's 800 agent steps cut to 500: 75 updates
+    RUN_STEPS = {"total_steps": 400, "eval_every": 400}   # the preset's 800 agent steps cut to 400: 50 updates
     SEEDS = (0,)
     JOBS = 1 if BUDGET == "smoke" else min(2, os.cpu_count() or 1)   # runs at a time; 1 trains in this
     #   process: a smoke run takes seconds, a worker process ~7 s of imports (torch's among them)
@@ -121,7 +120,7 @@ if LSRL_SMOKE:
     FIG2_BATCH = 32         # ... on this many recent states (paper: 512)
     FIG2_RECENT = 500       # drawn from this many most recent transitions (paper: 10 000)
     TIMING_UPDATES = 8      # gradient updates timed in section 3.1
-    INFO_EPISODES = 6 if BUDGET == "smoke" else 12   # Pong episodes of section 3.5 (201 agent steps each)
+    INFO_EPISODES = 4 if BUDGET == "smoke" else 12   # Pong episodes of section 3.5 (201 agent steps each)
 else:
     PRESET = "paper"        # the paper's protocol: 3M agent steps per run
     RUN_STEPS = {}          # the preset's
@@ -134,7 +133,7 @@ else:
     INFO_EPISODES = 30
 print(f"budget {BUDGET!r}:", f"run: {GAME}, criteria {CRITERIA}, preset {PRESET!r}, seeds {SEEDS},"
       f" jobs {JOBS}, {INFO_EPISODES} Pong episodes in section 3.5;",
-      "about 2-3.5 min on a 2-core CPU" if LSRL_SMOKE else
+      "about 1.5-2 min on a 2-core CPU" if LSRL_SMOKE else
       "about 33-36 h on a 2-core CPU: 3M agent steps per run, ~16.4 h of one core each "
       "(section 3.1 prints an estimate for this machine before training)")
 
@@ -721,7 +720,7 @@ print(f"\nfeature: sigma_f {rule.sigma_f}, check={rule.check!r} (at episode ends
 # How to read the logs:
 #
 # * **None** deploys after every update, so its cost equals its number of updates: one per 4 agent
-#   steps after the warm-up (smoke: (500 − 200) / 4 = 75; paper: (3M − 20K) / 4 = 745 000).
+#   steps after the warm-up (smoke: (400 − 200) / 4 = 50; paper: (3M − 20K) / 4 = 745 000).
 # * **FIX_n** switches when k mod n = 0 after learning has started (smoke n = 100, the paper's n = 1000).
 # * **Feature** with reset-checking (Sec. 4.3, the paper's recommended form) computes sim(B) only when
 #   an episode ends. On Pong an episode is a whole game (no lives), and a game can be long: the
@@ -729,10 +728,10 @@ print(f"\nfeature: sigma_f {rule.sigma_f}, check={rule.check!r} (at episode ends
 #   "may be trapped in loopy states and lead to an episode length of over 10000 steps". So a deployment
 #   is **forced** after `force_interval` agent steps without a check (paper preset: 10 000; smoke: 300,
 #   so that the mechanism shows within a smoke run). Forced switches count in the cost and are starred.
-#   A smoke run's 500 agent steps end before the first game does (about 750 steps), so Feature never
+#   A smoke run's 400 agent steps end before the first game does (about 750 steps), so Feature never
 #   checks there (its trace above is empty) and every one of its switches is a forced one.
 #
-# The smoke runs show mechanics only: 75 updates teach the network nothing, and the smoke preset cuts
+# The smoke runs show mechanics only: 50 updates teach the network nothing, and the smoke preset cuts
 # each evaluation game after 200 agent steps (`eval_max_steps`; a full game of this agent lasts about
 # 750), so an evaluation return is the score of the first few points, not of a game.
 #
@@ -923,7 +922,7 @@ plt.show()
 # section 2.2) a small update flips the action on many states at once, while the features, a
 # continuous function of the weights, move by the update's size.
 # But a smoke run is **too short to show the paper's claim itself**, which is about the whole of
-# training: 75 updates right after the warm-up, on 32 states, say nothing about whether the
+# training: 50 updates right after the warm-up, on 32 states, say nothing about whether the
 # fluctuation persists once the Q-values have separated. Only the full run (3M agent steps, 512
 # states, a probe every 250 updates) can show that; it draws the same figure with a running mean of
 # 20 probes.
@@ -1059,7 +1058,7 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 # `lsrl_lab/data/atari_human_random.csv` (`metrics.human_normalized_score`). Here the calls run on
 # this notebook's runs, read back from their folders as the benchmark's would be (in the full
 # version, on the finished benchmark in `runs/benchmark-atari-paper/` if there is one). With one game
-# and 500 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
+# and 400 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
 
 # %%
 shipped, shipped_budget = course.shipped_runs("atari")

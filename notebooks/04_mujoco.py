@@ -61,9 +61,9 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # **Run time** (2-core CPU), set by `LSRL_BUDGET`: `smoke` (or `LSRL_SMOKE=1`) and `quick` (the
 # default) train the same runs (preset `smoke` cut to 1 000 env steps, one task, one seed: six runs and
 # two for section 3.4), `smoke` one at a time in this process (the budget of `pytest --nbmake -n 2`,
-# which runs two notebooks at once), `quick` two at a time: measured on 2026-12-17 on a 2-core VM beside
-# two background trainings, 90 s for the whole notebook with two runs at a time, 208 s with one core,
-# 242 s under nbmake beside lesson 03. `paper`, an explicit opt-in, runs
+# which runs two notebooks at once), `quick` two at a time: measured on 2026-12-17 on a 2-core VM with
+# nothing else running, 81 s for the whole notebook under nbmake beside lesson 03. `paper`, an explicit
+# opt-in, runs
 # the paper's protocol — six tasks × six criteria × three seeds = 108 runs of 1.5M env steps — and
 # that takes **days**: one run costs 2.3–3.2 hours of one core on this machine (2.3 h as the compute
 # bound on a quiet machine, up to 3.2 h under load; section 5 gives the measurements), so 108 runs two
@@ -123,7 +123,7 @@ LOW_SIGMA_P = 0.05            # the lowered KL threshold (nats) of section 3.4, 
 LOW_SIGMA_P_STEPS = 1_000     # K of that extra smoke run (RUN_STEPS' K: the σ_p = 1.5 run is reused)
 RENDER = bool(os.environ.get("MUJOCO_GL"))   # draw the tasks only if a GL backend was chosen (section 1)
 print(f"budget {BUDGET!r}:", f"run: preset {PRESET!r}, tasks {TASKS}, seeds {SEEDS}, jobs {JOBS};",
-      "about 1.5-3.5 min on a 2-core CPU" if LSRL_SMOKE else
+      "about 1.5 min on a 2-core CPU" if LSRL_SMOKE else
       "days on a 2-core CPU (section 3.1 prints an estimate before training starts)")
 
 # %%
