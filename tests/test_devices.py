@@ -83,20 +83,21 @@ def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
         assert devices.keep_host_memory() is True
 
 
-# Shorter than smoke, one evaluation episode: a second torch thread shares the cores with the other test
-# worker, which makes a smoke-length pair take minutes; a few forced Policy switches are enough here.
+# Shorter than smoke, one evaluation episode, cut short on Pong and HalfCheetah (whose episodes last 1,000
+# steps): a second torch thread shares the cores with the other test worker, which makes a smoke-length
+# pair take minutes; a few forced Policy switches are enough here.
 SHORT_THREAD_RUNS = {
     "gymic": dict(total_steps=800, eval_every=800, eval_episodes=1),
-    "atari:Pong": dict(total_steps=360, eval_every=360, eval_episodes=1),
-    "mujoco:HalfCheetah": dict(total_steps=700, learning_starts=500, eval_every=700, eval_episodes=1),
+    "atari:Pong": dict(total_steps=360, eval_every=360, eval_episodes=1, eval_max_steps=50),
+    "mujoco:HalfCheetah": dict(total_steps=700, learning_starts=500, eval_every=700, eval_episodes=1,
+                               eval_max_steps=200),
 }
 
 
 @pytest.mark.parametrize("env", list(SHORT_THREAD_RUNS))
 def test_two_torch_threads_give_the_same_run_as_one(env):
     """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
-    kernels split rows, not sums, so every switch, statistic and return is bit-identical (on Pong the
-    evaluation games too, cut at the smoke preset's 200 agent steps)."""
+    kernels split rows, not sums, so every switch, statistic and return is bit-identical."""
     cfg = lsrl_lab.make_config(env, "policy", preset="smoke", **SHORT_THREAD_RUNS[env])
     one = lsrl_lab.train(cfg, progress=False, torch_threads=1)
     two = lsrl_lab.train(cfg, progress=False, torch_threads=2)
