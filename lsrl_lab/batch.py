@@ -16,16 +16,14 @@ from pathlib import Path
 from typing import Sequence
 
 from . import criteria as criteria_registry
+from . import domains
 from .config import Config, make_config
-from .envs import MUJOCO_TASKS, canonical_env, domain_of
 from .errors import LsrlError, is_count, require
 from .runs import RunResult, checkpoint_folder, finished_run, load_runs, run_name, train
 
 __all__ = ["compare", "configs_for", "domain_envs", "plan_benchmark", "benchmark", "BenchmarkPlan",
            "BenchmarkReport", "RunsFailed", "Interrupted", "require_extras", "estimate_seconds", "format_seconds"]
 
-EXTRAS = {"atari": ("ale_py", "cv2"), "mujoco": ("mujoco", "imageio")}
-"""The modules each domain's optional extra brings (pip install -e ".[atari]", ".[mujoco]")."""
 POLL_S = 0.5
 """How often the batch bar of `compare` reads the env steps its workers have reached."""
 
@@ -65,9 +63,9 @@ def require_extras(envs) -> None:
     """Refuse, in one line and before any run starts, envs whose optional extra is not installed."""
     first = {}  # the first env of each domain, to name in the error
     for e in envs:
-        first.setdefault(domain_of(e), e)
+        first.setdefault(domains.domain_of(e), e)
     for domain, env in first.items():
-        for module in EXTRAS.get(domain, ()):
+        for module in domains.get(domain).requires:
             try:
                 importlib.import_module(module)
             except ImportError:
@@ -312,15 +310,7 @@ def configs_for(envs: Sequence[str], criteria: Sequence[str], preset: str, seeds
 
 def domain_envs(domain: str, envs: Sequence[str] | None = None) -> list[str]:
     """The envs of a domain (Atari: the 56 games; MuJoCo: the 6 tasks), or the named subset of them."""
-    if domain not in ("gymic", "atari", "mujoco"):
-        raise LsrlError(f"unknown domain {domain!r}; choose gymic, atari or mujoco")
-    if envs:
-        prefix = "" if domain == "gymic" else f"{domain}:"
-        return [canonical_env(prefix + e.strip()) for e in envs if e.strip()]
-    if domain == "atari":
-        from .envs.atari import GAMES
-        return [f"atari:{g}" for g in GAMES]
-    return ["gymic"] if domain == "gymic" else [f"mujoco:{t}" for t in MUJOCO_TASKS]
+    return domains.get(domain).envs(envs)
 
 
 @dataclass

@@ -22,11 +22,11 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+from . import domains
 from ._version import __version__
 
 DESCRIPTION = ("Train, compare and benchmark the switching criteria of 'A Benchmark for Low-Switching-Cost "
                "Reinforcement Learning', and place a criterion of your own among the shipped results.")
-DOMAINS = ("gymic", "atari", "mujoco")
 PRESETS = ("paper", "learn", "quick", "smoke")
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 """criteria.available(), in the paper's order."""
@@ -165,7 +165,7 @@ def _parser() -> argparse.ArgumentParser:
         "lsrl-lab benchmark --domain atari --envs Pong,Breakout --preset quick --seeds 0",
         "lsrl-lab benchmark --domain atari --seeds 0 1 2 --shard 0/8           # machine 1 of 8"],
         with_set=True, parents=[scale])
-    b.add_argument("--domain", required=True, choices=DOMAINS)
+    b.add_argument("--domain", required=True, choices=domains.names())
     b.add_argument("--envs", default=None, help="comma-separated subset of the domain's games or tasks "
                    "(default: all: the 56 games, the 6 tasks)")
     b.add_argument("--criteria", default=",".join(CRITERIA), help="comma-separated (default: all six)")
@@ -194,7 +194,7 @@ def _parser() -> argparse.ArgumentParser:
         "lsrl-lab lab examples/my_criterion.py --domain atari --envs Pong --dry-run",
         "lsrl-lab lab examples/my_criterion.py --domain mujoco --envs Hopper --seeds 0"])
     lb.add_argument("file", help="a .py file defining a Criterion subclass (e.g. examples/my_criterion.py)")
-    lb.add_argument("--domain", default="gymic", choices=DOMAINS, help="whose shipped results: gymic (the paper "
+    lb.add_argument("--domain", default="gymic", choices=domains.names(), help="whose shipped results: gymic (the paper "
                     "preset), atari (Pong, Breakout) or mujoco (Hopper, HalfCheetah), quick preset (default: gymic)")
     lb.add_argument("--envs", default=None, help="comma-separated subset of the shipped games or tasks, e.g. Pong "
                     "(default: every one the results hold)")

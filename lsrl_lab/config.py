@@ -1,14 +1,14 @@
-"""Frozen run configurations and the paper / quick / smoke presets per domain (paper App. B; docs/protocol.md §3-5).
+"""Frozen run configurations from each domain's presets (paper App. B; docs/protocol.md §3-5).
 
     cfg = make_config(env="gymic", criterion="feature", preset="paper", seed=0, sigma_f=0.98)
     cfg = make_config(env="atari:Pong", criterion="policy", preset="smoke")
     cfg = make_config(env="mujoco:Hopper", criterion="info", statistic="det")
 
 A config has three layers: the run (`RunSettings`: budget and evaluation), the agent (`RainbowConfig` for
-GYMIC and Atari, `SACConfig` for MuJoCo: the agent follows from the action space) and the criterion's
+GYMIC and Atari, `SACConfig` for MuJoCo: the domain names its agent) and the criterion's
 parameters. A preset gives each layer typed values; values are filled in this order: the dataclasses'
 defaults, the criterion's own per-domain defaults (`Criterion.defaults`), the preset, the task's values
-from the paper's tables (`TASK_OVERRIDES`), then the caller's overrides. An override names a field of
+from the paper's tables (`Domain.task_overrides`), then the caller's overrides. An override names a field of
 any layer by its flat name (n, sigma_p, sigma_f, batch_size, recent, check, check_every, force_interval,
 hash_dim, eta, lam, bucket, statistic; the budget total_steps, the warm-up learning_starts); an unknown
 name is an error that lists the valid ones. How a run is executed (progress bar, threads) is not part
@@ -22,18 +22,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from . import criteria
-from .agents.rainbow import RainbowConfig
-from .agents.sac import SACConfig
-from .envs import canonical_env, domain_of
+from . import agents, criteria, domains
 from .errors import LsrlError, check_types, is_count, require
-from .loop import MAX_EVAL_EPISODES, MAX_STEPS
+from .seeding import MAX_EVAL_EPISODES, MAX_STEPS
 
 MAX_SEED = 2**32 - 1  # numpy and torch seeds are unsigned 32-bit here
-
-AGENT_CONFIGS = {"rainbow": RainbowConfig, "sac": SACConfig}
-ACTION_KIND = {"rainbow": "discrete", "sac": "continuous"}
-DOMAIN_AGENT = {"gymic": "rainbow", "atari": "rainbow", "mujoco": "sac"}  # discrete vs continuous actions
 
 
 @dataclass(frozen=True)
@@ -74,83 +67,22 @@ class Preset:
 
     run: RunSettings
     """Budget and evaluation."""
-    agent: RainbowConfig | SACConfig
-    """The agent's hyper-parameters."""
+    agent: Any
+    """The agent's hyper-parameters (its `AgentSpec.config`: RainbowConfig, SACConfig)."""
     criteria: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """Criterion parameters by criterion name, on top of each criterion's per-domain defaults."""
 
 
-def _small_batches(n: int = 100, batch_size: int = 64, recent: int = 1_000, force_interval: int = 300):
+def small_batches(n: int = 100, batch_size: int = 64, recent: int = 1_000, force_interval: int = 300):
     """Smoke presets: FIX_n and B-drawing criteria sized so that every criterion switches within seconds."""
     batch = {"batch_size": batch_size, "recent": recent, "force_interval": force_interval}
     return {"fix": {"n": n}, "policy": batch, "feature": batch}
 
 
-PRESETS: dict[str, dict[str, Preset]] = {
-    "gymic": {
-        # GYMIC paper budget (the paper gives none): the smallest at which None's evaluation curve
-        # has clearly plateaued on this simulator. Measured: None, 2 seeds x 400K env steps, eval
-        # every 10K over 100 episodes: the seed-mean return rises from 12.75 at step 0 to 14.25 at
-        # 40K, then stays in [13.65, 15.0] (mean 14.6) at every eval from 60K to 400K. 100K env steps
-        # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin. The paper
-        # gives no evaluation schedule for GYMIC: every 2K env steps puts 5 evaluations in that window.
-        "paper": Preset(RunSettings(total_steps=100_000, eval_every=2_000, eval_episodes=100,
-                                    checkpoint_every=50_000),
-                        RainbowConfig(learning_starts=20_000, target_update=1_000)),
-        # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
-        "quick": Preset(RunSettings(total_steps=40_000, eval_every=1_000, eval_episodes=50, checkpoint_every=10_000),
-                        RainbowConfig(learning_starts=5_000, target_update=1_000, replay_capacity=100_000)),
-        # Seconds per run, for tests and notebooks under CI: a short warm-up, FIX_100 and small
-        # batches so that the criteria switch within 2K env steps.
-        "smoke": Preset(RunSettings(total_steps=2_000, eval_every=1_000, eval_episodes=5),
-                        RainbowConfig(learning_starts=400, target_update=200, replay_capacity=5_000),
-                        _small_batches()),
-    },
-    "atari": {
-        # 3M agent steps (12M frames), Nature CNN + 512-unit dueling streams, target copy every 8K
-        # steps, 1M replay; the deployed policy plays 10 full games every 100K steps (protocol §3-5).
-        "paper": Preset(RunSettings(total_steps=3_000_000, eval_every=100_000, eval_episodes=10,
-                                    checkpoint_every=100_000),
-                        RainbowConfig(learning_starts=20_000, target_update=8_000, encoder="nature_cnn",
-                                      stream_hidden=512)),
-        # A first look on a laptop: the start of the learning curve.
-        "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3, checkpoint_every=25_000),
-                        RainbowConfig(learning_starts=10_000, target_update=2_000, replay_capacity=100_000,
-                                      encoder="nature_cnn", stream_hidden=512)),
-        # A run that learns Pong: the paper's Rainbow settings (20K warm-up, target copy every 8K agent
-        # steps, 1M replay) over 500K agent steps (2M frames), the deployed policy playing 5 full games
-        # every 10K steps, so the last 10% (the R of RSI) holds 5 evaluations, 25 games. None keeps the
-        # Fig. 2 record (criteria/none.py), one measurement every 100 updates.
-        "learn": Preset(RunSettings(total_steps=500_000, eval_every=10_000, eval_episodes=5,
-                                    checkpoint_every=25_000),
-                        RainbowConfig(learning_starts=20_000, target_update=8_000, encoder="nature_cnn",
-                                      stream_hidden=512),
-                        {"none": {"probe_every": 100}}),
-        # Seconds per run (CI, the lesson): about 150 updates; one game at the start and the end, each cut
-        # after 200 agent steps (an untrained agent's full game of Pong takes about 760).
-        "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1, eval_max_steps=200),
-                        RainbowConfig(learning_starts=200, target_update=200, replay_capacity=2_000,
-                                      encoder="nature_cnn", stream_hidden=512),
-                        _small_batches(batch_size=32, recent=500)),
-    },
-    "mujoco": {
-        # The paper's SAC table: 1.5M env steps, the deterministic deployed policy evaluated every 10K
-        # env steps over 10 episodes; SACConfig's defaults are the table's values.
-        "paper": Preset(RunSettings(total_steps=1_500_000, eval_every=10_000, eval_episodes=10,
-                                    checkpoint_every=50_000), SACConfig()),
-        # A laptop's look at the paper's curves: 100K env steps, the deployed policy evaluated every 2K
-        # (5 episodes), so the last 10% (the R of RSI) holds 5 evaluations, 25 episodes. Evaluation runs
-        # on its own env and seeds and never touches training (tests/test_domains.py checks it).
-        "quick": Preset(RunSettings(total_steps=100_000, eval_every=2_000, eval_episodes=5, checkpoint_every=25_000),
-                        SACConfig(learning_starts=5_000, replay_capacity=100_000)),
-        # Seconds per run: a 500-step warm-up, then 30 rounds of 50 updates.
-        "smoke": Preset(RunSettings(total_steps=2_000, eval_every=1_000, eval_episodes=2),
-                        SACConfig(learning_starts=500, replay_capacity=5_000), _small_batches()),
-    },
-}
+def presets(domain: str) -> Mapping[str, Preset]:
+    """{preset name: Preset} of a domain; each domain's module defines its own (envs/gymic.py, ...)."""
+    return domains.get(domain).presets()
 
-# Per-task values of the paper's tables (agent layer), applied on top of every preset of the task's domain.
-TASK_OVERRIDES = {"mujoco:Humanoid": {"alpha": 0.05}, "mujoco:Swimmer": {"lr": 3e-4}}
 
 RUN_FIELDS = tuple(f.name for f in dataclasses.fields(RunSettings))
 
@@ -170,8 +102,9 @@ class Config:
     run: RunSettings = field(default_factory=RunSettings)
     """Budget and evaluation."""
     algo: str = "rainbow"
-    """Agent: "rainbow" for discrete actions (GYMIC, Atari), "sac" for continuous ones (MuJoCo)."""
-    agent: RainbowConfig | SACConfig = field(default_factory=RainbowConfig)
+    """Agent, by its name in `lsrl_lab.agents` (the domain's): "rainbow" for discrete actions (GYMIC, Atari),
+    "sac" for continuous ones (MuJoCo)."""
+    agent: Any = field(default_factory=lambda: agents.get("rainbow").config())
     """The agent's hyper-parameters."""
     criterion_params: dict = field(default_factory=dict)
     """Parameters of the criterion by name (values that differ from its field defaults)."""
@@ -182,7 +115,7 @@ class Config:
         require(self.agent.learning_starts < self.run.total_steps,
                 f"learning_starts ({self.agent.learning_starts}) must be below total_steps ({self.run.total_steps}) "
                 f"env steps (else the run never learns; lower learning_starts or raise total_steps)")
-        criteria.get(self.criterion).check_action_kind(self.criterion_params, ACTION_KIND[self.algo])
+        criteria.get(self.criterion).check_action_kind(self.criterion_params, agents.get(self.algo).action_kind)
         criteria.make(self.criterion, **self.criterion_params)  # validates names, types and ranges
 
     @property
@@ -217,7 +150,7 @@ class Config:
     def from_dict(cls, d: dict) -> "Config":
         d = dict(d)
         d["run"] = RunSettings(**d["run"])
-        d["agent"] = AGENT_CONFIGS[d.get("algo", "rainbow")](**d["agent"])
+        d["agent"] = agents.get(d.get("algo", "rainbow")).config(**d["agent"])
         return cls(**d)
 
 
@@ -233,17 +166,16 @@ def _unknown(name: str, criterion: str, agent_fields, crit_fields) -> LsrlError:
 def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "paper", seed: int = 0,
                 **overrides) -> Config:
     """A frozen Config from a domain preset plus overrides by field name (see module docstring)."""
-    env = canonical_env(env)
-    domain = domain_of(env)
+    env = domains.canonical_env(env)
+    domain = domains.of(env)
     cls = criteria.get(criterion)
-    presets = PRESETS[domain]
-    if preset not in presets:
-        raise LsrlError(f"unknown preset {preset!r} for env {env!r} (choose one of {', '.join(presets)})")
-    chosen = presets[preset]
+    if preset not in (offered := domain.presets()):
+        raise LsrlError(f"unknown preset {preset!r} for env {env!r} (choose one of {', '.join(offered)})")
+    chosen = offered[preset]
     agent_fields = {f.name for f in dataclasses.fields(chosen.agent)}
     crit_fields = set(criteria.parameters(criterion))
-    run, agent = {}, dict(TASK_OVERRIDES.get(env, {}))
-    crit = {**cls.defaults.get(domain, {}), **chosen.criteria.get(criterion, {})}
+    run, agent = {}, dict(domain.task_overrides.get(env.partition(":")[2], {}))
+    crit = {**cls.defaults.get(domain.name, {}), **chosen.criteria.get(criterion, {})}
     for name, value in overrides.items():
         layer = run if name in RUN_FIELDS else agent if name in agent_fields else crit if name in crit_fields else None
         if layer is None:
@@ -251,6 +183,6 @@ def make_config(env: str = "gymic", criterion: str = "feature", preset: str = "p
         layer[name] = value
     check_types(RunSettings, run)
     check_types(type(chosen.agent), agent)
-    return Config(env=env, criterion=criterion, seed=seed, preset=preset, algo=DOMAIN_AGENT[domain],
+    return Config(env=env, criterion=criterion, seed=seed, preset=preset, algo=domain.agent,
                   run=dataclasses.replace(chosen.run, **run), agent=dataclasses.replace(chosen.agent, **agent),
                   criterion_params=crit)

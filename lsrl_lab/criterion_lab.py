@@ -27,11 +27,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from . import criteria, metrics, plots
+from . import criteria, domains, metrics
 from ._version import __version__
 from .config import Config, make_config
 from .criteria.base import Criterion
-from .envs import canonical_env, domain_of
 from .errors import LsrlError, require
 from .results import domain_table, format_domain_table, summarize_domain
 from .runs import RunResult, load_runs, run_name
@@ -157,8 +156,7 @@ def _pick_envs(shipped: list[RunResult], domain: str, envs: Sequence[str] | None
     held = list(dict.fromkeys(r.config.env for r in shipped))
     if not envs:
         return held
-    prefix = "" if domain == "gymic" else f"{domain}:"
-    chosen = [canonical_env(e if ":" in e or not prefix else prefix + e) for e in envs]
+    chosen = domains.get(domain).envs(envs)
     other = [e for e in chosen if e not in held]
     require(not other, f"{', '.join(other)}: not among the shipped {domain} runs in {folder} "
                        f"(choose from {', '.join(e.partition(':')[2] or e for e in held)})")
@@ -182,12 +180,13 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
     require(inspect.isclass(criterion) and issubclass(criterion, Criterion),
             f"lab takes a Criterion subclass, got {criterion!r} (see lsrl_lab.criteria.base.Criterion)")
     name = criterion.name
+    domains.get(domain)  # an unknown domain fails here, before anything is read
     if board is not None:
         board = Path(board)
         _read_board(board)  # a bad board path fails here, before any training
     folder = Path(results) if results is not None else shipped_results(domain)
     require(folder.is_dir(), f"no shipped results at {folder} (pass --results with a folder of run folders)")
-    shipped = [r for r in load_runs(folder) if domain_of(r.config.env) == domain]
+    shipped = [r for r in load_runs(folder) if domains.domain_of(r.config.env) == domain]
     require(shipped, f"no {domain} run folders under {folder} (pass --results with a folder of {domain} runs)")
     by_env = {env: [r for r in shipped if r.config.env == env] for env in _pick_envs(shipped, domain, envs, folder)}
     for env, runs in by_env.items():
@@ -230,10 +229,7 @@ def lab(criterion: type, domain: str = "gymic", *, results: str | os.PathLike | 
         report.table = format_domain_table(report.rows)
         report.figure = out / f"lab_{domain}.png"
         title = f"{criterion.label} among the shipped criteria ({template.preset} preset, seeds {seeds})"
-        if domain == "gymic":
-            fig = plots.plot_comparison(every, report.figure, title=title)
-        else:
-            fig = plots.plot_grid(every, path=report.figure, ncols=4, title=title)
+        fig = domains.get(domain).report_figures()[0].draw(every, report.figure, title)  # the domain's first figure
         import matplotlib.pyplot as plt
         plt.close(fig)  # written to report.figure
         report.text = _placement(report.rows, name)

@@ -1,8 +1,9 @@
-"""The one exception type for bad user input, and the two helpers every check in the package uses."""
+"""The one exception type for bad user input, and the two helpers every check in the package uses.
+
+numpy is imported where a value is checked, not here: the CLI's parser and `lsrl_lab.domains` import this
+module, and `lsrl-lab --help` imports neither numpy nor torch."""
 
 from __future__ import annotations
-
-import numpy as np
 
 
 class LsrlError(ValueError):
@@ -20,6 +21,7 @@ def require(ok: bool, message: str) -> None:
 
 def is_count(value, minimum: int = 1) -> bool:
     """An integer (not a bool, not 2.5) of at least `minimum`: env steps, states, timesteps, units."""
+    import numpy as np
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= minimum
 
 
@@ -30,6 +32,8 @@ def check_types(cls, values: dict) -> None:
     is one clear error instead of a TypeError deep inside a check.
     """
     import typing
+
+    import numpy as np
 
     hints = typing.get_type_hints(cls)
     for name, value in values.items():

@@ -17,8 +17,10 @@ import torch
 
 from .criteria.base import NO_SWITCH, Criterion, StepInfo
 from .devices import keep_host_memory
+from .errors import LsrlError
 from .interface import Agent, agent_losses
 from .replay import FrameStack
+from .seeding import eval_seed
 
 
 @dataclass
@@ -44,19 +46,6 @@ class LoopResult:
     episode_returns: np.ndarray  # (M, 2): env step at episode end, undiscounted env return
     updates: int
     wall_time: float
-
-
-MAX_EVAL_EPISODES = 2**12  # episodes per evaluation that get seeds of their own
-MAX_STEPS = 2**28          # env steps per run that get evaluation seeds of their own
-
-
-def eval_seed(seed: int, step: int, episode: int) -> int:
-    """The seed of evaluation episode `episode` at env step `step` of training seed `seed`.
-
-    Distinct for every (seed, step, episode) with step < 2**28 and episode < 2**12, so evaluations never
-    share an episode across training seeds, steps or budgets (protocol §5).
-    """
-    return ((seed + 1) * MAX_STEPS + step) * MAX_EVAL_EPISODES + episode
 
 
 def evaluate(agent: Agent, env, episodes: int, seed: int, max_steps: int = 0) -> float:
@@ -102,10 +91,19 @@ class LoopState:
     """Seconds spent in the loop so far, across resumes."""
 
 
+def env_state(env) -> dict:
+    """The whole state of a training env, so that a resumed run continues it bit for bit: every env a
+    domain's make_env returns says it itself (`get_state`; lsrl_lab.domains)."""
+    get_state = getattr(env, "get_state", None)
+    if get_state is None:
+        raise LsrlError(f"cannot checkpoint an env of type {type(env).__name__} (it has no get_state/set_state; "
+                        f"see lsrl_lab.domains): set checkpoint_every=0")
+    return get_state()
+
+
 def snapshot(state: LoopState, agent, criterion: Criterion, env, rng: np.random.Generator) -> dict:
     """The whole run state for a checkpoint: the loop's, the agent's, the criterion's, the env's and
     every random generator the run draws from (docs/checkpoints.md)."""
-    from .envs import env_state
     loop = {f.name: getattr(state, f.name) for f in fields(state) if f.name != "log"}
     return {"loop": loop, "log": asdict(state.log), "agent": agent.state_dict(),
             "criterion": criterion.state_dict(), "env": env_state(env), "rng": rng.bit_generator.state,
@@ -114,10 +112,9 @@ def snapshot(state: LoopState, agent, criterion: Criterion, env, rng: np.random.
 
 def restore(saved: dict, agent, criterion: Criterion, env, rng: np.random.Generator) -> LoopState:
     """The inverse of `snapshot`, after the agent, criterion (bound) and env were built afresh."""
-    from .envs import set_env_state
     agent.load_state_dict(saved["agent"])
     criterion.load_state_dict(saved["criterion"])
-    set_env_state(env, saved["env"])
+    env.set_state(saved["env"])
     rng.bit_generator.state = saved["rng"]
     torch.set_rng_state(saved["torch_rng"])
     random.setstate(saved["python_rng"])

@@ -10,7 +10,8 @@ Per domain (the runs are grouped by domain, whatever folders they came from):
 - the matrix of Welch t-test p-values on switching costs, pooled over tasks and seeds (Sec. 5.2);
 - stratified-bootstrap 95% intervals over runs of each task's R (interquartile mean) and of each
   criterion's RSI, per task and domain-averaged (`results.intervals`; beyond the paper), table and figure;
-- the figures: Fig. 1 (GYMIC), Fig. 3 and the Fig. 4 grid (Atari), the Fig. 5 grid (MuJoCo).
+- the figures each domain names (`Domain.figures`): Fig. 1 (GYMIC), Fig. 3 and the Fig. 4 grid (Atari),
+  the Fig. 5 grid (MuJoCo); a domain the paper does not have gets its reward and cost curves per task.
 
 Tables are written as Markdown and CSV, figures as PNG, into `out` (default: <the one folder>/report);
 `Report.text` is the printed summary. Nothing is computed here that `results` and `metrics` do not
@@ -28,15 +29,12 @@ from typing import Sequence
 
 import numpy as np
 
-from . import criteria, metrics, plots
-from .envs import domain_of
+from . import criteria, domains, metrics, plots
 from .errors import LsrlError
 from .results import domain_table, format_domain_table, group_by_env, intervals, row_of, summarize_domain
 from .runs import RunResult, load_runs
 
 __all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table", "fluctuation_table"]
-
-FIGURES = {"gymic": ("fig1_gymic.png",), "atari": ("fig3_atari.png", "fig4_atari.png"), "mujoco": ("fig5_mujoco.png",)}
 
 
 @dataclass
@@ -71,7 +69,7 @@ def budget_of(runs: list[RunResult], short: bool = False) -> str:
     episodes = sorted({r.config.eval_episodes for r in runs})
     seeds = sorted({r.config.seed for r in runs})
     envs = list(dict.fromkeys(r.config.env for r in runs))
-    unit = "agent steps" if all(e.startswith("atari:") for e in envs) else "env steps"
+    unit = " / ".join(sorted({domains.of(e).step_unit for e in envs}))
 
     def one(values, fmt="{:,}"):
         return " / ".join(fmt.format(v) for v in values)
@@ -227,19 +225,15 @@ def _ttests(runs: list[RunResult]) -> list[list] | None:
 
 
 def _figures(domain: str, runs: list[RunResult], spans: list[dict], out: Path) -> list[Path]:
+    """The domain's own figures (`Domain.report_figures`), then the bootstrap intervals."""
     short = budget_of(runs, short=True)
     import matplotlib.pyplot as plt
 
-    files = [out / name for name in FIGURES.get(domain, (f"grid_{domain}.png",))] + [out / f"intervals_{domain}.png"]
-    if domain == "gymic":
-        drawn = [plots.plot_comparison(runs, files[0], title=f"Fig. 1, GYMIC ({short})")]
-    elif domain == "mujoco":
-        drawn = [plots.plot_grid(runs, path=files[0], ncols=3, title=f"Fig. 5, MuJoCo ({short})")]
-    elif domain != "atari":  # a domain the paper does not have: its reward and cost curves per task
-        drawn = [plots.plot_grid(runs, path=files[0], ncols=3, title=f"{domain} ({short})")]
-    else:
-        drawn = [plots.plot_atari_summary(runs, files[0], title=f"Fig. 3, Atari ({short})"),
-                 plots.plot_grid(runs, path=files[1], ncols=4, title=f"Fig. 4, Atari ({short})")]
+    files, drawn = [], []
+    for figure in domains.get(domain).report_figures():
+        files.append(out / figure.file)
+        drawn.append(figure.draw(runs, files[-1], f"{figure.title} ({short})"))
+    files.append(out / f"intervals_{domain}.png")
     drawn.append(plots.plot_intervals(spans, files[-1], title=f"{domain}: 95% bootstrap intervals over runs ({short})"))
     for fig in drawn:  # written to files: nothing keeps them open
         plt.close(fig)
@@ -267,7 +261,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
         raise LsrlError(f"no run folders under {', '.join(map(str, folders))} (a run folder holds summary.json)")
     by_domain: dict[str, list[RunResult]] = {}
     for r in runs:
-        by_domain.setdefault(domain_of(r.config.env), []).append(r)
+        by_domain.setdefault(domains.domain_of(r.config.env), []).append(r)
     for domain, rs in by_domain.items():  # refuse before writing anything
         budgets = sorted({(r.config.preset, r.config.total_steps) for r in rs})
         if len(budgets) > 1:
@@ -280,16 +274,17 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
                                 f"(add the None runs of {env} to the folders)")
     out = Path(out) if out is not None else (Path(folders[0]) / "report" if len(folders) == 1 else Path("report"))
     out.mkdir(parents=True, exist_ok=True)
-    domains, text = {}, []
-    for domain in sorted(by_domain, key=lambda d: (list(FIGURES).index(d) if d in FIGURES else len(FIGURES), d)):
+    reports, text = {}, []
+    for domain in sorted(by_domain, key=domains.names().index):
         rs = by_domain[domain]
+        scale = score if domains.get(domain).human_score else "raw"
         budget = budget_of(rs)
         averaged, left_out = _table1_runs(rs)
-        rows, table1 = _table1(averaged, score if domain == "atari" else "raw")
+        rows, table1 = _table1(averaged, scale)
         d = DomainReport(domain, budget, rows, left_out=left_out)
         spans = intervals(averaged)
         d.tables = {"table1": table1, "per_task": _per_task(rs), "fluctuation": _fluctuation(rs),
-                    "sigma_sweep": _sigma_sweep(averaged, score if domain == "atari" else "raw", sigmas),
+                    "sigma_sweep": _sigma_sweep(averaged, scale, sigmas),
                     "intervals": _intervals(spans)}
         ttest = _ttests(rs)
         if ttest is not None:
@@ -298,7 +293,7 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
             _write(out, f"{domain}_{name}", table, d.files)
         if figures:
             d.files += _figures(domain, rs, spans, out)
-        domains[domain] = d
+        reports[domain] = d
         text += [f"== {domain}: {budget}"]
         if left_out:
             text += [f"Table 1 and the sigma sweep leave out, as incomplete: {left_out}"]
@@ -313,4 +308,4 @@ def report(*folders: str | os.PathLike, out: str | os.PathLike | None = None, sc
                     if i < j and float(ttest[i + 1][j + 1]) >= 0.05]
             text += ["pairs with no significant cost difference (Welch p >= 0.05): " + (", ".join(same) or "none")]
         text += [f"files: {', '.join(p.name for p in d.files)} in {out}", ""]
-    return Report(out, domains, "\n".join(text).rstrip())
+    return Report(out, reports, "\n".join(text).rstrip())

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import criteria, metrics
+from . import criteria, domains, metrics
 from .errors import LsrlError
 from .runs import RunResult
 
@@ -83,9 +83,9 @@ def summarize_domain(results: list[RunResult], reference: str = "none", sigma: f
         row = {"criterion": crit, "envs": len(table), "cost_vs_reference": float(np.mean(rel)),
                "rsi": measured[crit]["average"], "rsi_env_steps": per_step[crit]["average"],
                "per_env": measured[crit]["per_task"]}
-        if all(e.startswith("atari:") for e in table):  # Atari: R as human-normalised scores too
-            hns = metrics.hns_summary({e.partition(":")[2]: _reward(e, by_env[e], "raw", crit) for e in table})
-            row.update(hns_mean=hns["mean"], hns_median=hns["median"])
+        if all(domains.of(e).human_score for e in table):  # Atari: R as human-normalised scores too
+            hns = np.array([_reward(e, by_env[e], "hns", crit) for e in table])
+            row.update(hns_mean=float(hns.mean()), hns_median=float(np.median(hns)))
         rows.append(row)
     return rows
 
@@ -124,9 +124,10 @@ def _reward(env: str, runs: list[RunResult], score: str, criterion: str | None =
     rewards = [r.final_reward for r in runs if criterion is None or row_of(r) == criterion]
     mean = float(np.mean(rewards))
     if score == "hns":
-        if not env.startswith("atari:"):
+        human_score = domains.of(env).human_score
+        if human_score is None:
             raise LsrlError(f"score='hns' is for Atari games only, got env {env!r} (use score='raw')")
-        return float(metrics.human_normalized_score(env.partition(":")[2], mean))
+        return human_score(env.partition(":")[2], mean)
     return mean
 
 

@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import devices, metrics
+from . import agents, devices, metrics
 from .checkpoint import Checkpoints
 from .config import Config, make_config
-from .envs import make_env
+from .domains import make_env
 from .interface import agent_losses
 from .errors import LsrlError, is_count, require
 from .live import MetricsLog, live_folder
@@ -136,16 +136,10 @@ def run_name(config: Config) -> str:
 
 
 def build_agent(config: Config, env, device="auto"):
-    """The agent the config names, sized for env's frames and actions, its networks on `device`."""
-    device = devices.resolve_device(device)
-    if config.algo == "sac":
-        from .agents.sac import SACAgent
-        return SACAgent(config.agent, env.observation_space.shape, env.action_space.low,
-                        env.action_space.high, seed=config.seed, device=device)
-    from .agents.rainbow import RainbowAgent
-    return RainbowAgent(config.agent, env.observation_space.shape, env.action_space.n,
-                        total_steps=config.total_steps, seed=config.seed,
-                        frame_dtype=env.observation_space.dtype, device=device)
+    """The agent the config names (its `lsrl_lab.agents` spec), sized for env's frames and actions, its
+    networks on `device`."""
+    return agents.get(config.algo).build(config.agent, env, total_steps=config.total_steps, seed=config.seed,
+                                         device=devices.resolve_device(device))
 
 
 def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
@@ -189,6 +183,9 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
     if deterministic:
         devices.make_deterministic(device)
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
+    require(checkpoints is None or not config.run.checkpoint_every or hasattr(env, "get_state"),
+            f"{config.env}'s env ({type(env).__name__}) has no get_state/set_state, so it cannot be checkpointed "
+            f"(lsrl_lab.domains): set checkpoint_every=0")
     env = _with_fault(env, config)
     agent = build_agent(config, env, device)
     metrics = None if run_dir is None else MetricsLog(live_folder(run_dir) / "metrics.csv", list(agent_losses(agent)),

@@ -78,7 +78,7 @@ print(f"lsrl_lab {lsrl_lab.__version__} from {os.path.dirname(lsrl_lab.__file__)
 # |---|---|
 # | SAC: the actors, critics, `tanh_gaussian_log_prob`, `sac_target`, what the criteria read | [`lsrl_lab/agents/sac.py`](../lsrl_lab/agents/sac.py) |
 # | the MLP encoder (the actor's feature layer) | [`lsrl_lab/agents/networks.py`](../lsrl_lab/agents/networks.py) |
-# | `make_env("mujoco:<Task>")`, `MUJOCO_TASKS` | [`lsrl_lab/envs/__init__.py`](../lsrl_lab/envs/__init__.py) |
+# | `make_env("mujoco:<Task>")`, `MUJOCO_TASKS` | [`lsrl_lab/envs/mujoco.py`](../lsrl_lab/envs/mujoco.py) |
 # | `gaussian_kl`, `batch_similarity` | [`lsrl_lab/criteria/functional.py`](../lsrl_lab/criteria/functional.py) |
 # | the criteria: [`policy.py`](../lsrl_lab/criteria/policy.py), [`feature.py`](../lsrl_lab/criteria/feature.py), [`visitation.py`](../lsrl_lab/criteria/visitation.py), [`info.py`](../lsrl_lab/criteria/info.py) | [`lsrl_lab/criteria/`](../lsrl_lab/criteria/) |
 # | presets (App. B.3 for SAC), `make_config` | [`lsrl_lab/config.py`](../lsrl_lab/config.py) |

@@ -92,7 +92,7 @@ def test_the_clis_static_tables_are_the_registrys_and_make_configs_names():
     from lsrl_lab.errors import LsrlError
 
     assert list(cli.CRITERIA) == criteria.available()
-    assert set(cli.PRESETS) == set().union(*lsrl_lab.config.PRESETS.values())
+    assert set(cli.PRESETS) == set().union(*(lsrl_lab.domains.get(d).presets() for d in lsrl_lab.domains.names()))
     agents = {"gymic": "agent, gymic and atari (Rainbow)", "atari": "agent, gymic and atari (Rainbow)",
               "mujoco": "agent, mujoco (SAC)"}
     for env, domain in (("gymic", "gymic"), ("atari:Pong", "atari"), ("mujoco:Hopper", "mujoco")):

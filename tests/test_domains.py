@@ -226,7 +226,7 @@ def test_missing_mujoco_extra_names_the_install_command(monkeypatch):
 
 
 def test_mujoco_warnings_reach_python():
-    from lsrl_lab.envs import _mujoco_warning
+    from lsrl_lab.envs.mujoco import _mujoco_warning
     with pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QACC"):
         _mujoco_warning("Nan, Inf or huge value in QACC at DOF 0. The simulation is unstable.")
     import warnings

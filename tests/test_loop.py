@@ -423,7 +423,7 @@ def test_load_runs_skips_partial_folders(runs, tmp_path):
 
 
 def test_evaluation_seeds_never_repeat_across_training_seeds_steps_or_episodes():
-    from lsrl_lab.loop import MAX_EVAL_EPISODES, eval_seed
+    from lsrl_lab.seeding import MAX_EVAL_EPISODES, eval_seed
     seen = {eval_seed(s, k, i) for s in range(4) for k in (0, 1, 2, 10_000, 3_000_000) for i in range(100)}
     assert len(seen) == 4 * 5 * 100
     assert eval_seed(0, 3_000_000, 0) < eval_seed(1, 0, 0)          # seed 0 at any budget stays below seed 1

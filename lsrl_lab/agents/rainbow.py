@@ -21,6 +21,7 @@ from ..errors import is_count, require
 from ..hashing import CountTable, SimHash
 from ..interface import POLICY_LAYER
 from ..replay import PrioritizedReplay
+from . import AgentSpec, register
 from .adam import make_adam
 from .networks import ENCODERS, PRECISIONS, DuelingC51, autocast, make_encoder, pick_network
 
@@ -283,3 +284,11 @@ class RainbowAgent:
     def action_vector(self, action) -> np.ndarray:
         """The action as it enters psi = [phi(x), a]: the scalar action index (protocol §2)."""
         return np.array([float(action)], dtype=np.float32)
+
+
+def _build(config: RainbowConfig, env, *, total_steps: int, seed: int, device) -> RainbowAgent:
+    return RainbowAgent(config, env.observation_space.shape, env.action_space.n, total_steps=total_steps,
+                        seed=seed, frame_dtype=env.observation_space.dtype, device=device)
+
+
+register(AgentSpec("rainbow", RainbowConfig, "discrete", _build))

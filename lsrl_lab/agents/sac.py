@@ -40,6 +40,7 @@ from ..devices import to_device
 from ..errors import is_count, require
 from ..interface import FEATURE_LAYERS, POLICY_LAYER
 from ..replay import Batch, UniformReplay
+from . import AgentSpec, register
 from .adam import make_adam
 from .networks import MLPEncoder, mlp, pick_network
 
@@ -426,3 +427,11 @@ class SACAgent:
         if vector.size != self.action_dim:
             raise ValueError(f"expected an action of {self.action_dim} numbers, got {vector.size}")
         return vector
+
+
+def _build(config: SACConfig, env, *, total_steps: int, seed: int, device) -> SACAgent:
+    return SACAgent(config, env.observation_space.shape, env.action_space.low, env.action_space.high,
+                    seed=seed, device=device)
+
+
+register(AgentSpec("sac", SACConfig, "continuous", _build))

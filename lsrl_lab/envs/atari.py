@@ -10,8 +10,11 @@ Taught in notebooks/03_atari.
 
 from __future__ import annotations
 
+import functools
+
 import gymnasium
 
+from .. import domains
 from ..errors import LsrlError
 from ..names import close_matches, name_key
 
@@ -182,3 +185,50 @@ def make_atari(game: str, evaluation: bool = False) -> gymnasium.Env:
         scale_obs=False,
     )
     return LifeLossAndFireReset(env, evaluation=evaluation)
+
+
+# --- the domain (lsrl_lab.domains) ------------------------------------------------------------------
+
+@functools.cache
+def presets() -> dict:
+    """Atari's budgets (docs/protocol.md §3-5)."""
+    from ..agents.rainbow import RainbowConfig
+    from ..config import Preset, RunSettings, small_batches
+    cnn = {"encoder": "nature_cnn", "stream_hidden": 512}
+    return {
+        # 3M agent steps (12M frames), Nature CNN + 512-unit dueling streams, target copy every 8K
+        # steps, 1M replay; the deployed policy plays 10 full games every 100K steps (protocol §3-5).
+        "paper": Preset(RunSettings(total_steps=3_000_000, eval_every=100_000, eval_episodes=10,
+                                    checkpoint_every=100_000),
+                        RainbowConfig(learning_starts=20_000, target_update=8_000, **cnn)),
+        # A first look on a laptop: the start of the learning curve.
+        "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3, checkpoint_every=25_000),
+                        RainbowConfig(learning_starts=10_000, target_update=2_000, replay_capacity=100_000, **cnn)),
+        # A run that learns Pong: the paper's Rainbow settings (20K warm-up, target copy every 8K agent
+        # steps, 1M replay) over 500K agent steps (2M frames), the deployed policy playing 5 full games
+        # every 10K steps, so the last 10% (the R of RSI) holds 5 evaluations, 25 games. None keeps the
+        # Fig. 2 record (criteria/none.py), one measurement every 100 updates.
+        "learn": Preset(RunSettings(total_steps=500_000, eval_every=10_000, eval_episodes=5,
+                                    checkpoint_every=25_000),
+                        RainbowConfig(learning_starts=20_000, target_update=8_000, **cnn),
+                        {"none": {"probe_every": 100}}),
+        # Seconds per run (CI, the lesson): about 150 updates; one game at the start and the end, each cut
+        # after 200 agent steps (an untrained agent's full game of Pong takes about 760).
+        "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1, eval_max_steps=200),
+                        RainbowConfig(learning_starts=200, target_update=200, replay_capacity=2_000, **cnn),
+                        small_batches(batch_size=32, recent=500)),
+    }
+
+
+def _human_score(game: str, reward: float) -> float:
+    from ..metrics import human_normalized_score
+    return float(human_normalized_score(game, reward))
+
+
+domains.register(domains.Domain(
+    name="atari", agent="rainbow", make=lambda game, evaluation: make_atari(game, evaluation=evaluation),
+    presets=presets, tasks=GAMES, resolve=resolve_game, step_unit="agent steps",
+    naming="'atari:<Game>' with one of the 56 games in lsrl_lab.envs.atari.GAMES, e.g. 'atari:Pong'",
+    figures=(domains.Figure("fig3_atari.png", "Fig. 3, Atari", "plot_atari_summary"),
+             domains.Figure("fig4_atari.png", "Fig. 4, Atari", "plot_grid", {"ncols": 4})),
+    human_score=_human_score, requires=("ale_py", "cv2"), order=1))

@@ -10,11 +10,14 @@ the determinism contract are in docs/gymic.md. Taught in notebooks/02_gymic.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+
+from .. import domains
 
 __all__ = [
     "rollout",
@@ -478,3 +481,36 @@ def rollout(policy, episodes: int, seed0: int = 0, env: GymicEnv | None = None):
             lengths[i] += 1
             done = terminated or truncated
     return returns, lengths
+
+
+# --- the domain (lsrl_lab.domains) ------------------------------------------------------------------
+
+@functools.cache
+def presets() -> dict:
+    """GYMIC's budgets (docs/protocol.md §3-5)."""
+    from ..agents.rainbow import RainbowConfig
+    from ..config import Preset, RunSettings, small_batches
+    return {
+        # GYMIC paper budget (the paper gives none): the smallest at which None's evaluation curve
+        # has clearly plateaued on this simulator. Measured: None, 2 seeds x 400K env steps, eval
+        # every 10K over 100 episodes: the seed-mean return rises from 12.75 at step 0 to 14.25 at
+        # 40K, then stays in [13.65, 15.0] (mean 14.6) at every eval from 60K to 400K. 100K env steps
+        # puts the whole last-10% window (the R of RSI) on that plateau with a 40K-step margin. The paper
+        # gives no evaluation schedule for GYMIC: every 2K env steps puts 5 evaluations in that window.
+        "paper": Preset(RunSettings(total_steps=100_000, eval_every=2_000, eval_episodes=100,
+                                    checkpoint_every=50_000),
+                        RainbowConfig(learning_starts=20_000, target_update=1_000)),
+        # The main job's budget: all six criteria finish in minutes on a 2-core laptop.
+        "quick": Preset(RunSettings(total_steps=40_000, eval_every=1_000, eval_episodes=50, checkpoint_every=10_000),
+                        RainbowConfig(learning_starts=5_000, target_update=1_000, replay_capacity=100_000)),
+        # Seconds per run, for tests and notebooks under CI: a short warm-up, FIX_100 and small
+        # batches so that the criteria switch within 2K env steps.
+        "smoke": Preset(RunSettings(total_steps=2_000, eval_every=1_000, eval_episodes=5),
+                        RainbowConfig(learning_starts=400, target_update=200, replay_capacity=5_000),
+                        small_batches()),
+    }
+
+
+domains.register(domains.Domain(
+    name="gymic", agent="rainbow", make=lambda _task, _evaluation: GymicEnv(), presets=presets,
+    figures=(domains.Figure("fig1_gymic.png", "Fig. 1, GYMIC", "plot_comparison"),), order=0))
