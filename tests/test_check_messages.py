@@ -12,6 +12,7 @@ import pytest
 from nbclient import NotebookClient
 
 from lsrl_lab import checks
+from lsrl_lab.checks import engine
 
 # one xdist worker runs this file: its module fixtures are made once (README, the test command)
 pytestmark = pytest.mark.xdist_group("check_messages")
@@ -41,7 +42,7 @@ def test_a_failing_check_shows_its_message_not_the_checker(outputs):
     text = "\n".join(lines)
     assert "✗ FIX_n (should_switch): should_switch(k=1, n=1)" in text and "seed=0" in text, text
     assert "known mistake:" in text, text
-    assert "checks.py" not in text and "Traceback" not in text, text
+    assert "lsrl_lab/checks" not in text and "Traceback" not in text, text
     assert len(lines) < 10, text
 
 
@@ -50,7 +51,7 @@ def test_a_crashing_answer_shows_the_message_and_only_the_students_frames(output
     text = "\n".join(lines)
     assert "raised IndexError: list index out of range" in text, text
     assert "return [True][k]" in text, text  # the student's own line
-    assert "checks.py" not in text and "_judged" not in text and "wrapper" not in text, text
+    assert "lsrl_lab/checks" not in text and "_judged" not in text and "wrapper" not in text, text
     assert len(lines) < 16, text
 
 
@@ -94,7 +95,7 @@ def test_no_hunt_stub_names_its_bug(name):
 
 @pytest.mark.parametrize("name", sorted(BUG_WORDS))
 def test_a_hunt_checks_stub_failure_names_no_bug_and_reveals_no_hint(name, monkeypatch):
-    monkeypatch.setattr(checks, "_hints_shown", {})
+    monkeypatch.setattr(engine, "_hints_shown", {})
     for check, message in zip(HUNT_CHECKS[name], _stub_messages(name)[-len(HUNT_CHECKS[name]):]):
         def stub(*args, **kwargs):
             raise NotImplementedError(message)
@@ -121,7 +122,7 @@ def test_ex09_says_the_cap_is_not_part_of_the_task():
 
 
 def test_each_failed_try_of_a_hunt_reveals_one_more_hint(monkeypatch):
-    monkeypatch.setattr(checks, "_hints_shown", {})
+    monkeypatch.setattr(engine, "_hints_shown", {})
     ladder = checks.HUNT_HINTS["check_td_targets"]
 
     def as_written(rewards, next_states, final_states, terminated, truncated, values, gamma):

@@ -1,4 +1,4 @@
-"""Wrong answers that are in no catalogue of lsrl_lab/checks.py, several per check: each fails with the check's own
+"""Wrong answers that are in no catalogue of lsrl_lab/checks/, several per check: each fails with the check's own
 message (an AssertionError that says what differs, never a crash of the checker) and is told no known mistake,
 since it is none of them. Some mix two catalogued mistakes, some break the expected type or shape, some crash;
 the first is the answer that once crashed `checks.compare` (issue 26: ex06 with u = (l + 1).clamp(max=N - 1),
@@ -13,7 +13,11 @@ import torch
 from lsrl_lab import checks
 from lsrl_lab.agents.rainbow import project_distribution
 from lsrl_lab.agents.sac import tanh_gaussian_log_prob
+from lsrl_lab.checks.ex03_visitation import _signs
+from lsrl_lab.checks.ex09_truncation_hunt import _sweeps
+from lsrl_lab.checks.ex10_frame_stack_hunt import _reference_leaks
 from lsrl_lab.criteria.functional import gaussian_kl, min_eigenvalue
+from lsrl_lab.metrics import rsi
 
 
 def _projection(next_probs, returns, discounts, support, *, dz_atoms=False, normalise=False, transpose=False):
@@ -65,7 +69,7 @@ def _counter(*, fires=lambda n: n > 0 and n & (n - 1) == 0, returns_count=False)
             self.A, self.counts = A, {}
 
         def visit(self, obs, action):
-            key = (checks._signs(self.A, obs).tobytes(), int(action))
+            key = (_signs(self.A, obs).tobytes(), int(action))
             self.counts[key] = self.counts.get(key, 0) + 1
             return self.counts[key] if returns_count else fires(self.counts[key])
     return Counter
@@ -209,7 +213,7 @@ WRONG = {  # check -> [(what the answer gets wrong, {parameter: answer}, more ke
             log_std_p - log_std_q) + (2 * log_std_p).exp() / (2 * (2 * log_std_q).exp())}, {"cases": 10}),
     ],
     checks.check_exact_values: [
-        ("1000 sweeps", {"exact_values": lambda P, rewards, terminal, gamma: checks._sweeps(
+        ("1000 sweeps", {"exact_values": lambda P, rewards, terminal, gamma: _sweeps(
             P, rewards, terminal, gamma, sweeps=1000)}, {"cases": 10}),
         ("zeroes terminal rewards but keeps their rows of P", {"exact_values": lambda P, rewards, terminal, gamma:
                                                                np.linalg.solve(np.eye(len(rewards)) - gamma * P,
@@ -237,10 +241,10 @@ WRONG = {  # check -> [(what the answer gets wrong, {parameter: answer}, more ke
          {"cases": 10}),
     ],
     checks.check_leak_detector: [
-        ("the indices of the leaky rows", {"leaky_rows": lambda ids: np.flatnonzero(checks._reference_leaks(ids))},
+        ("the indices of the leaky rows", {"leaky_rows": lambda ids: np.flatnonzero(_reference_leaks(ids))},
          {"cases": 10}),
         ("padding taken for a leak", {"leaky_rows": lambda ids: (np.asarray(ids) == 0).any(axis=1)}, {"cases": 10}),
-        ("how many rows leak", {"leaky_rows": lambda ids: int(checks._reference_leaks(ids).sum())}, {"cases": 10}),
+        ("how many rows leak", {"leaky_rows": lambda ids: int(_reference_leaks(ids).sum())}, {"cases": 10}),
         ("a mask per entry", {"leaky_rows": lambda ids: (np.asarray(ids) != 0) & (np.asarray(ids) != np.asarray(
             ids)[:, -1:])}, {"cases": 10}),
     ],
@@ -291,4 +295,4 @@ def test_invariant_hints_name_what_a_right_answer_always_has():
         checks.check_gaussian_kl(lambda mean_p, log_std_p, mean_q, log_std_q: -gaussian_kl(
             mean_p, log_std_p, mean_q, log_std_q), seed=0, cases=5)
     with pytest.raises(AssertionError, match=r"RSI is 0 or 9.6\d* here \(costs are counts"):
-        checks.check_rsi(lambda *args, **kwargs: 0.5 * checks._ref_rsi(*args, **kwargs), seed=0)
+        checks.check_rsi(lambda *args, **kwargs: 0.5 * rsi(*args, **kwargs), seed=0)

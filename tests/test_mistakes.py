@@ -1,11 +1,18 @@
-"""Every catalogued wrong answer (lsrl_lab/checks.py) fails its check with its own hint, on several seeds, and
+"""Every catalogued wrong answer (lsrl_lab/checks/) fails its check with its own hint, on several seeds, and
 a correct answer passes; a failure's printed seed replays it exactly (check_visitation included); the
 public `checks.compare` names a mistake only when the student's outputs are that mistake's."""
+
+import re
 
 import pytest
 import torch
 
 from lsrl_lab import checks
+from lsrl_lab.checks.ex03_visitation import _signs
+from lsrl_lab.checks.ex09_truncation_hunt import _exact_values, _td_reference
+from lsrl_lab.checks.ex10_frame_stack_hunt import _reference_leaks, _reference_stacks
+from lsrl_lab.criteria.functional import batch_similarity, is_power_of
+from lsrl_lab.metrics import rsi
 
 SEEDS = (0, 1, 2)
 FEW = {"check_info": 5, "check_visitation": 5}  # random streams for the slow stateful checks (the smoke notebooks' own)
@@ -28,6 +35,17 @@ def test_every_check_has_a_catalogue_and_every_exercise_at_least_six_mistakes():
     assert len(hints) == len(set(hints)), "two mistakes share a hint"
 
 
+def test_the_docstring_tables_every_check_in_its_exercises_module():
+    """lsrl_lab/checks/__init__.py's table names every shipped check (plus compare and plugged_in), each with
+    the exercise whose module of lsrl_lab/checks/ holds it."""
+    rows = dict(re.findall(r"^\| (\w+) \| ([\w ,]+) \|", checks.__doc__, re.M)[1:])  # [1:]: the header row
+    public = {name for name in checks.__all__ if name.startswith("check_")} | {"compare", "plugged_in"}
+    assert set(rows) == public, set(rows) ^ public
+    for ex, names in EXERCISES.items():
+        for name in names:
+            assert rows[name] == ex and getattr(checks, name).__module__.startswith(f"lsrl_lab.checks.{ex}_"), name
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("check, answer, hint", CASES, ids=[h[:60] for _, _, h in CASES])
 def test_a_catalogued_mistake_fails_with_its_own_hint(check, answer, hint, seed):
@@ -40,7 +58,7 @@ def test_a_catalogued_mistake_fails_with_its_own_hint(check, answer, hint, seed)
 
 
 def _similarity(f_dep, f_onl):
-    return checks._ref_batch_similarity(f_dep, f_onl)
+    return batch_similarity(f_dep, f_onl)
 
 
 class _Counter:
@@ -48,9 +66,9 @@ class _Counter:
         self.A, self.counts = A, {}
 
     def visit(self, obs, action):
-        key = (checks._signs(self.A, obs).tobytes(), int(action))
+        key = (_signs(self.A, obs).tobytes(), int(action))
         self.counts[key] = self.counts.get(key, 0) + 1
-        return checks.is_power_of(self.counts[key], 2)
+        return is_power_of(self.counts[key], 2)
 
 
 def _deploy(deployed, online):
@@ -61,9 +79,9 @@ def _deploy(deployed, online):
 def test_correct_answers_pass_every_check(capsys):
     checks.check_fix(lambda k, n: k % n == 0, seed=0)
     checks.check_feature_criterion(lambda sim, sigma_f: sim <= sigma_f, seed=0)
-    checks.check_rsi(checks._ref_rsi, seed=0)
+    checks.check_rsi(rsi, seed=0)
     checks.check_feature_similarity(_similarity, seed=0)
-    checks.check_visitation(phi=checks._signs, is_switch_count=lambda n: n >= 1 and n & (n - 1) == 0,
+    checks.check_visitation(phi=_signs, is_switch_count=lambda n: n >= 1 and n & (n - 1) == 0,
                             counter=_Counter, seed=0)
     checks.check_silent_bug(_deploy, seed=0)
     from lsrl_lab.agents.rainbow import project_distribution
@@ -72,13 +90,13 @@ def test_correct_answers_pass_every_check(capsys):
     checks.check_c51_projection(project_distribution, seed=0)
     checks.check_tanh_log_prob(tanh_gaussian_log_prob, seed=0)
     checks.check_gaussian_kl(gaussian_kl, seed=0)
-    checks.check_exact_values(checks._exact_values, seed=0)
-    checks.check_td_targets(checks._td_reference, seed=0)
+    checks.check_exact_values(_exact_values, seed=0)
+    checks.check_td_targets(_td_reference, seed=0)
     checks.check_change_detector(lambda net: {k: t.clone() for k, t in net.state_dict().items()},
                                  lambda before, net: any(not torch.equal(t, net.state_dict()[k])
                                                          for k, t in before.items()), seed=0)
-    checks.check_frame_stacks(checks._reference_stacks, seed=0)
-    checks.check_leak_detector(checks._reference_leaks, seed=0)
+    checks.check_frame_stacks(_reference_stacks, seed=0)
+    checks.check_leak_detector(_reference_leaks, seed=0)
     assert capsys.readouterr().out.count("✓") == 16
 
 
@@ -92,11 +110,11 @@ def test_check_info_insists_on_inclusive_doubling_where_ties_are_exact():
 def test_check_visitations_printed_seed_replays_the_same_case():
     wrong = next(iter(a for h, a in checks.MISTAKES["check_visitation"].items() if "another action" in h))
     with pytest.raises(AssertionError) as first:
-        checks.check_visitation(phi=checks._signs, **wrong)          # a fresh seed, printed with the failure
+        checks.check_visitation(phi=_signs, **wrong)          # a fresh seed, printed with the failure
     message = str(first.value)
     seed = int(message.rsplit("seed=", 1)[1].rstrip(")"))
     with pytest.raises(AssertionError) as again:
-        checks.check_visitation(phi=checks._signs, **wrong, seed=seed)
+        checks.check_visitation(phi=_signs, **wrong, seed=seed)
     assert str(again.value) == message
 
 
