@@ -44,7 +44,7 @@ def main():
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--steps", type=int, default=3_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=500)
-    p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s torch_threads, 1 by default)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s threads, 1 by default)")
     p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
                    help="criteria to time against none (comma-separated; '' for none)")
     p.add_argument("--fast", action="store_true", help="also run the loop with bf16 + channels_last")

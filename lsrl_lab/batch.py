@@ -19,6 +19,7 @@ from . import criteria as criteria_registry
 from . import domains
 from .config import Config, make_config
 from .errors import LsrlError, is_count, require
+from .execution import Execution
 from .runs import RunResult, checkpoint_folder, finished_run, load_runs, run_name, train
 
 __all__ = ["compare", "configs_for", "domain_envs", "plan_benchmark", "benchmark", "BenchmarkPlan",
@@ -114,11 +115,10 @@ def _worker_init(parent: int, steps=None) -> None:
         os._exit(1)
 
 
-def _train_job(args):
-    config, run_dir, resume, overwrite, checkpoint_dir, device, threads, slot = args
+def _train_job(config: Config, run_dir, execution: Execution, slot: int):
+    """One run in a pool worker; its env steps go to the batch's shared counter."""
     progress = _Reporter(lambda k: _STEPS.__setitem__(slot, k)) if _STEPS is not None else False
-    return train(config, run_dir, progress=progress, resume=resume, overwrite=overwrite,
-                 checkpoint_dir=checkpoint_dir, device=device, torch_threads=threads)
+    return train(config, run_dir, execution=Execution.of(execution, progress=progress))
 
 
 def _failure(config: Config, error: BaseException) -> dict:
@@ -146,7 +146,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
             resume: bool = False, progress: bool = True, overwrite: bool = False, *, executor: str = "local",
             ray_address: str | None = None, gpus_per_run: float | None = None, device: str = "auto",
             checkpoint_dir: str | os.PathLike | None = None, max_retries: int = 3,
-            threads: int = 1) -> list[RunResult]:
+            threads: int = 1, execution: Execution | None = None) -> list[RunResult]:
     """Train several configs (e.g. criteria x seeds, or a whole domain), `jobs` at a time in separate processes.
 
     Each run goes to out_dir/run_name(config). With resume=True a run whose folder already holds the
@@ -162,10 +162,12 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     Checkpoints go to checkpoint_dir/<run name> (default: out_dir/.checkpoints/<run name>); on a cluster
     that folder must be shared storage. `device` is where each run's networks live (see `devices`).
     `threads` is each run's torch threads: it changes the speed, not the run (a fixed seed gives the
-    same numbers at 1 and 2 threads, tests/test_devices.py); give jobs x threads <= the cores.
+    same numbers at 1 and 2 threads, tests/test_devices.py); give jobs x threads <= the cores. These
+    options make one `Execution` (`execution=` gives it whole instead), which every run's `train` gets,
+    with its own checkpoint folder, whichever executor runs it.
     """
     require(is_count(jobs), f"jobs must be >= 1, got {jobs!r} (runs at a time, e.g. --jobs 2)")
-    require(is_count(threads), f"threads must be >= 1, got {threads!r} (torch threads per run, e.g. --threads 2)")
+    ex = execution or Execution(resume=resume, progress=progress, overwrite=overwrite, device=device, threads=threads)
     require(executor in ("local", "ray"), f"unknown executor {executor!r} (choose local or ray)")
     require(executor == "ray" or ray_address is None,
             "--ray-address needs --executor ray (add --executor ray, or drop --ray-address)")
@@ -180,30 +182,28 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
         require_extras(c.env for c in configs)  # on Ray the workers' installs count, not this machine's
     from .devices import check_device, resolve_device
     if executor == "ray":
-        check_device(device)    # the workers' GPUs count, not this machine's
+        check_device(ex.device)    # the workers' GPUs count, not this machine's
     else:
-        resolve_device(device)  # an unusable device is refused before any run starts
+        resolve_device(ex.device)  # an unusable device is refused before any run starts
     dirs = [None if out_dir is None else Path(out_dir) / run_name(c) for c in configs]
     checkpoint_dirs = [Path(checkpoint_dir) / run_name(c) if checkpoint_dir is not None
                        else None if d is None else checkpoint_folder(d) for c, d in zip(configs, dirs)]
-    _refuse_existing(configs, dirs, checkpoint_dirs, resume, overwrite)
-    results = [finished_run(c, d) if resume else None for c, d in zip(configs, dirs)]
+    _refuse_existing(configs, dirs, checkpoint_dirs, ex.resume, ex.overwrite)
+    results = [finished_run(c, d) if ex.resume else None for c, d in zip(configs, dirs)]
     todo = [i for i, r in enumerate(results) if r is None]
+    runs = {i: Execution.of(ex, checkpoint_dir=checkpoint_dirs[i]) for i in todo}  # each run's own folder
     failures: dict[int, dict] = {}
     if executor == "ray":
-        _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, progress, out_dir,
-             dict(address=ray_address, jobs=jobs, threads=threads, gpus=gpus_per_run, device=device,
-                  max_retries=max_retries))
+        _ray(configs, dirs, runs, results, failures, out_dir,
+             dict(address=ray_address, jobs=jobs, gpus=gpus_per_run, max_retries=max_retries))
     elif jobs == 1:
         for i in todo:
             try:
-                results[i] = train(configs[i], dirs[i], progress=progress, resume=resume, overwrite=overwrite,
-                                   checkpoint_dir=checkpoint_dirs[i], device=device, torch_threads=threads)
+                results[i] = train(configs[i], dirs[i], execution=runs[i])
             except Exception as e:  # noqa: BLE001  (one run's failure is recorded; the batch goes on)
                 failures[i] = _failure(configs[i], e)
     else:
-        _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
-              device, threads)
+        _pool(configs, dirs, runs, results, failures, jobs, out_dir)
     for i, d in enumerate(dirs):
         if d is not None and results[i] is not None:
             d.with_name(d.name + ".failed.json").unlink(missing_ok=True)
@@ -216,7 +216,7 @@ def compare(configs: list[Config], out_dir: str | os.PathLike | None = None, job
     return results
 
 
-def _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, progress, out_dir, options) -> None:
+def _ray(configs, dirs, runs: dict[int, Execution], results, failures, out_dir, options) -> None:
     """The Ray executor of `compare`: every task resumes from its checkpoint (so a retry does), and the
     driver writes each run folder as its result arrives."""
     import shutil
@@ -224,13 +224,13 @@ def _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, pro
     from .cluster import run_tasks
     from .runs import save_run
 
-    if overwrite:  # start over: a task always resumes, so old checkpoints must go first
+    todo = list(runs)
+    if todo and runs[todo[0]].overwrite:  # start over: a task always resumes, so old checkpoints must go first
         for i in todo:
-            if checkpoint_dirs[i] is not None:
-                shutil.rmtree(checkpoint_dirs[i], ignore_errors=True)
+            if runs[i].checkpoint_dir is not None:
+                shutil.rmtree(runs[i].checkpoint_dir, ignore_errors=True)
     try:
-        for j, result, error in run_tasks([configs[i] for i in todo], [checkpoint_dirs[i] for i in todo],
-                                          progress=progress, **options):
+        for j, result, error in run_tasks([configs[i] for i in todo], [runs[i] for i in todo], **options):
             i = todo[j]
             if error is not None:
                 failures[i] = _failure(configs[i], error)
@@ -242,8 +242,7 @@ def _ray(configs, dirs, checkpoint_dirs, todo, results, failures, overwrite, pro
         raise Interrupted(sum(r is not None for r in results), len(results), out_dir) from None
 
 
-def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume, overwrite, progress, out_dir,
-          device, threads) -> None:
+def _pool(configs, dirs, runs: dict[int, Execution], results, failures, jobs: int, out_dir) -> None:
     """The process pool of `compare`: fills results / failures; Ctrl-C stops every worker at once."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -255,10 +254,9 @@ def _pool(configs, dirs, checkpoint_dirs, todo, results, failures, jobs, resume,
     context = multiprocessing.get_context("spawn")
     steps = context.RawArray("q", len(configs))
     pool = ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_init, initargs=(os.getpid(), steps))
+    todo, progress = list(runs), any(bool(ex.progress) for ex in runs.values())
     try:
-        futures = {pool.submit(_train_job, (configs[i], dirs[i], resume, overwrite, checkpoint_dirs[i], device,
-                                            threads, i)): i
-                   for i in todo}
+        futures = {pool.submit(_train_job, configs[i], dirs[i], runs[i], i): i for i in todo}
         pending = set(futures)
         with tqdm(total=sum(configs[i].total_steps for i in todo), desc=f"{len(todo)} runs", unit="step",
                   unit_scale=True, disable=not progress) as bar:

@@ -55,38 +55,47 @@ def connect(address: str | None, num_cpus: int):
         ray.shutdown()
 
 
-def _run_task(config: Config, checkpoint_dir: str | None, threads: int, device: str, fault: str | None):
+def _run_task(config: Config, execution, fault: str | None):
     """The body of one Ray task: train (resuming from the newest checkpoint if a previous try left one)."""
     from .runs import train
+    from .testing import FAULT
 
-    if fault:  # the driver's test hook (runs.LSRL_FAULT) travels with the task
-        os.environ["LSRL_FAULT"] = fault
+    if fault:  # the driver's test hook (testing.LSRL_FAULT) travels with the task
+        os.environ[FAULT] = fault
     else:
-        os.environ.pop("LSRL_FAULT", None)
-    return train(config, None, progress=False, torch_threads=threads, resume=True,
-                 checkpoint_dir=checkpoint_dir, device=device)
+        os.environ.pop(FAULT, None)
+    return train(config, None, execution=execution)
 
 
-def run_tasks(configs: Sequence[Config], checkpoint_dirs: Sequence[Path | None], *, address: str | None = None,
-              jobs: int = 2, threads: int = 1, gpus: float | None = None, device: str = "auto",
-              max_retries: int = 3, progress: bool = True) -> Iterator[tuple[int, object, BaseException | None]]:
-    """Train `configs` as Ray tasks; yield (index, RunResult, None) or (index, None, error) as each ends.
+def run_tasks(configs: Sequence[Config], executions: Sequence, *, address: str | None = None, jobs: int = 2,
+              gpus: float | None = None, max_retries: int = 3) -> Iterator[tuple[int, object, BaseException | None]]:
+    """Train `configs` as Ray tasks, each with its `Execution` (its threads, device, checkpoint folder);
+    yield (index, RunResult, None) or (index, None, error) as each ends.
 
-    `gpus` is each task's num_gpus (default: 1 when `device` names CUDA, else 0); a task that holds no GPU
+    `gpus` is each task's num_gpus (default: 1 when the device names CUDA, else 0); a task that holds no GPU
     trains on the CPU even with device="auto". Ctrl-C cancels every task still running.
     """
     from tqdm.auto import tqdm
 
+    if not configs:
+        return
+    from .execution import Execution
+    from .testing import FAULT
+
+    first = executions[0]
+    device, threads = first.device, first.threads
     gpus = (1.0 if device.startswith("cuda") else 0.0) if gpus is None else float(gpus)
     task_device = device if gpus > 0 or device != "auto" else "cpu"
-    fault = os.environ.get("LSRL_FAULT")
+    fault = os.environ.get(FAULT)
     with connect(address, num_cpus=jobs * threads) as ray:
         task = ray.remote(_run_task).options(num_cpus=threads, num_gpus=gpus, max_retries=max_retries,
                                              retry_exceptions=False)
-        refs = {task.remote(c, None if d is None else str(Path(d).resolve()), threads, task_device, fault): i
-                for i, (c, d) in enumerate(zip(configs, checkpoint_dirs))}
+        refs = {task.remote(c, Execution.of(ex, progress=False, resume=True, overwrite=False, device=task_device,
+                                            checkpoint_dir=None if ex.checkpoint_dir is None
+                                            else str(Path(ex.checkpoint_dir).resolve())), fault): i
+                for i, (c, ex) in enumerate(zip(configs, executions))}
         pending, failed = list(refs), 0
-        with tqdm(total=len(refs), desc="runs (ray)", unit="run", disable=not progress) as bar:
+        with tqdm(total=len(refs), desc="runs (ray)", unit="run", disable=not first.progress) as bar:
             try:
                 while pending:
                     done, pending = ray.wait(pending, num_returns=1)

@@ -16,7 +16,6 @@ import numpy as np
 import torch
 
 from .criteria.base import NO_SWITCH, Criterion, StepInfo
-from .devices import keep_host_memory
 from .errors import LsrlError
 from .interface import Agent, agent_losses
 from .replay import FrameStack
@@ -142,7 +141,6 @@ def run(agent: Agent, criterion: Criterion, env, eval_env, *, total_steps: int, 
     schedule and, when it holds one, the run continues from its newest checkpoint. `metrics` (a
     `live.MetricsLog`) gets a row every `metrics_every` env steps and at every evaluation.
     """
-    keep_host_memory()  # every step's tensors reuse heap pages instead of page-faulting (devices.py)
     rng = np.random.default_rng([seed, 1])
     criterion.bind(agent, rng)
     stacker = FrameStack(agent.stack, env.observation_space.shape, agent.frame_dtype)

@@ -18,7 +18,6 @@ import json
 import os
 import platform
 import shutil
-import signal
 import subprocess
 import tempfile
 import warnings
@@ -29,12 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import agents, devices, metrics
+from . import agents, devices, metrics, testing
 from .checkpoint import Checkpoints
 from .config import Config, make_config
 from .domains import make_env
+from .execution import Execution
+from .errors import LsrlError, require
 from .interface import agent_losses
-from .errors import LsrlError, is_count, require
 from .live import MetricsLog, live_folder
 from .loop import run as run_loop
 
@@ -148,68 +148,55 @@ def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
     return run_dir.parent / ".checkpoints" / run_dir.name
 
 
-def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *, progress=True,
-          torch_threads: int = 1, resume: bool = False, overwrite: bool = False,
-          checkpoint_dir: str | os.PathLike | None = None, keep_checkpoint: bool = False,
-          device: str = "auto", deterministic: bool = True, tensorboard: bool = False) -> RunResult:
+def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *,
+          execution: Execution | None = None, **options) -> RunResult:
     """Run Alg. 1 for one env x criterion x seed; write the run folder if run_dir is given.
 
     `criterion` replaces the config's criterion object (e.g. the Fig. 2 probe of `diagnostics`).
-    How the run is executed does not change what it is: `progress` shows a bar (or is a tqdm-like object
-    the loop advances, with `n`, `update` and `set_postfix`: a batch's shared counter), `torch_threads` sets
-    torch's intra-op threads (1, the default, is fastest for these small networks and leaves a core
-    per parallel run). Every `config.run.checkpoint_every` env steps the whole run state is saved to
-    `checkpoint_dir` (default: `checkpoint_folder(run_dir)`); `resume=True` continues from the newest
-    checkpoint (or returns the finished run folder of this config). An existing run folder or
-    checkpoint is never replaced silently: pass resume=True to keep it or overwrite=True to start over.
-    Checkpoints are removed once the run folder is written (keep_checkpoint=True keeps the final one).
-    `device` ("auto": CUDA when available, else CPU; see `devices`) is where the networks live; it is
-    recorded in the run's versions. On CUDA, `deterministic` turns on deterministic kernels. With a
-    run_dir the run's metrics grow in `live.live_folder(run_dir)` while it trains and end up in the run
-    folder as metrics.csv (`tensorboard=True`: TensorBoard event files too, in tensorboard/).
+    How the run is executed does not change what it is: `execution` (an `Execution`) or its fields as
+    keywords (`progress`, `threads`, `device`, `resume`, `overwrite`, `checkpoint_dir`, `keep_checkpoint`,
+    `deterministic`, `tensorboard`; see execution.py). Every `config.run.checkpoint_every` env steps the
+    whole run state is saved to the checkpoint folder (default: `checkpoint_folder(run_dir)`); `resume=True`
+    continues from the newest checkpoint (or returns the finished run folder of this config). An existing
+    run folder or checkpoint is never replaced silently: pass resume=True to keep it or overwrite=True to
+    start over. Checkpoints are removed once the run folder is written (keep_checkpoint=True keeps the
+    final one). The device is recorded in the run's versions. With a run_dir the run's metrics grow in
+    `live.live_folder(run_dir)` while it trains and end up in the run folder as metrics.csv
+    (`tensorboard=True`: TensorBoard event files too, in tensorboard/).
     """
-    import torch
-    from threadpoolctl import threadpool_limits
     from tqdm.auto import tqdm
 
     if not isinstance(config, Config):
         raise LsrlError("train() takes a Config; build one with lsrl_lab.make_config(...)")
-    require(is_count(torch_threads), f"torch_threads must be a positive integer, got {torch_threads!r}")
-    device = devices.resolve_device(device)
-    checkpoints = _checkpoints(config, run_dir, checkpoint_dir, keep_checkpoint, resume, overwrite)
-    if resume and (done := finished_run(config, None if run_dir is None else Path(run_dir))) is not None:
+    ex = Execution.of(execution, **options)
+    device = devices.resolve_device(ex.device)
+    checkpoints = _checkpoints(config, run_dir, ex)
+    if ex.resume and (done := finished_run(config, None if run_dir is None else Path(run_dir))) is not None:
         return done
-    torch.set_num_threads(torch_threads)
-    if deterministic:
-        devices.make_deterministic(device)
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     require(checkpoints is None or not config.run.checkpoint_every or hasattr(env, "get_state"),
             f"{config.env}'s env ({type(env).__name__}) has no get_state/set_state, so it cannot be checkpointed "
             f"(lsrl_lab.domains): set checkpoint_every=0")
-    env = _with_fault(env, config)
-    agent = build_agent(config, env, device)
-    metrics = None if run_dir is None else MetricsLog(live_folder(run_dir) / "metrics.csv", list(agent_losses(agent)),
-                                                      tensorboard=tensorboard)
-    bar = progress if not isinstance(progress, bool) else tqdm(
-        total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}", unit="step",
-        disable=not progress, leave=False)
-    try:
-        # numpy's BLAS (hashes, eigenvalues) keeps one thread whatever torch gets: on these small
-        # products its worker threads only spin, and steal the cores of torch's threads (a 2-thread Pong
-        # run under Visitation ran at 12 agent steps/s, a third of its CPU time in the kernel) or of a
-        # parallel run
-        with threadpool_limits(limits=1, user_api="blas"):
+    if os.environ.get(testing.FAULT):
+        env = testing.with_fault(env, run_name(config))
+    with ex.process_settings(device):
+        agent = build_agent(config, env, device)
+        metrics = None if run_dir is None else MetricsLog(live_folder(run_dir) / "metrics.csv",
+                                                          list(agent_losses(agent)), tensorboard=ex.tensorboard)
+        bar = ex.progress if not isinstance(ex.progress, bool) else tqdm(
+            total=config.total_steps, desc=f"{config.env}/{config.criterion}/seed{config.seed}", unit="step",
+            disable=not ex.progress, leave=False)
+        try:
             criterion = criterion or config.make_criterion()
             out = run_loop(agent, criterion, env, eval_env,
                            total_steps=config.total_steps, eval_every=config.eval_every,
                            eval_episodes=config.eval_episodes, eval_max_steps=config.run.eval_max_steps,
-                           seed=config.seed, progress=bar,
-                           checkpoints=checkpoints, metrics=metrics)
-    finally:
-        if bar is not progress:
-            bar.close()
-        if metrics is not None:
-            metrics.close()
+                           seed=config.seed, progress=bar, checkpoints=checkpoints, metrics=metrics)
+        finally:
+            if bar is not ex.progress:
+                bar.close()
+            if metrics is not None:
+                metrics.close()
     log = out.switches
     result = RunResult(
         config=config, switch_steps=np.asarray(log.steps, dtype=np.int64),
@@ -223,17 +210,17 @@ def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=No
         save_run(result, run_dir, extras=metrics.files())
         metrics.clear()
     if checkpoints is not None:
-        checkpoints.clear(keep_last=keep_checkpoint)
+        checkpoints.clear(keep_last=ex.keep_checkpoint)
     return result
 
 
-def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resume: bool,
-                 overwrite: bool) -> Checkpoints | None:
+def _checkpoints(config: Config, run_dir, ex: Execution) -> Checkpoints | None:
     """The run's checkpoint folder, after refusing to replace an existing run or checkpoint silently."""
-    folder = checkpoint_dir or (None if run_dir is None else checkpoint_folder(run_dir))
+    folder = ex.checkpoint_dir or (None if run_dir is None else checkpoint_folder(run_dir))
     checkpoints = None if folder is None else Checkpoints(folder, config.run.checkpoint_every, config.identity(),
-                                                          keep_final=keep_final,
+                                                          keep_final=ex.keep_checkpoint,
                                                           normalize=lambda d: Config.from_dict(d).identity())
+    resume, overwrite = ex.resume, ex.overwrite
     if resume or overwrite:
         if overwrite and checkpoints is not None:
             checkpoints.clear()
@@ -245,35 +232,6 @@ def _checkpoints(config: Config, run_dir, checkpoint_dir, keep_final: bool, resu
         raise LsrlError(f"{checkpoints.folder} holds a checkpoint of this run (pass --resume to continue it, or "
                         f"--overwrite to start over)")
     return checkpoints
-
-
-class _FaultAt:
-    """Test hook, LSRL_FAULT="<run-name part>@<n>[:kill]": in matching runs the env raises once this process
-    has taken n env steps; with ":kill" the process SIGKILLs itself instead (a lost worker). The count is
-    the process's own, so a run resumed from a checkpoint less than n steps before its end finishes."""
-
-    def __init__(self, env, step: int, kill: bool):
-        self.env, self.step_at, self.kill, self.steps = env, step, kill, 0
-
-    def __getattr__(self, name):
-        return getattr(self.env, name)
-
-    def step(self, action):
-        self.steps += 1
-        if self.steps >= self.step_at:
-            if self.kill:
-                os.kill(os.getpid(), signal.SIGKILL)
-            raise RuntimeError(f"fault injected by LSRL_FAULT at env step {self.steps}")
-        return self.env.step(action)
-
-
-def _with_fault(env, config: Config):
-    spec = os.environ.get("LSRL_FAULT", "")
-    spec, kill = (spec[:-5], True) if spec.endswith(":kill") else (spec, False)
-    part, _, step = spec.rpartition("@")
-    if not spec or part not in run_name(config) or not step.isdigit():
-        return env
-    return _FaultAt(env, int(step), kill)
 
 
 # --- run folders ----------------------------------------------------------------------------------

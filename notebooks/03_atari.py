@@ -957,7 +957,7 @@ print(f"at this machine's measured costs (section 3.1, Pong): about {core_h:,.0f
 # bench's own training loop ran at its bound (101%), so budget
 # ≈ 18 000 core-hours. The estimate uses Pong's emulation cost for
 # every game (the env is about 2% of a step's cost here, so the game matters little) and one core
-# per run (`torch_threads=1`, the default). The evaluations are the uncertain part: they are counted
+# per run (`threads=1`, the default). The evaluations are the uncertain part: they are counted
 # at the untrained Pong agent's game length, but an evaluation game can last up to the 27K-step cap —
 # in Breakout, for example, a policy that never presses FIRE after a life loss leaves the ball
 # unserved until then (a smoke run of Breakout took about 110 s here, against Pong's 13 s). At worst,

@@ -116,7 +116,7 @@ def test_threads_reach_every_run_and_bad_counts_are_refused(tmp_path, monkeypatc
 
     seen = []
     real_train = batch.train
-    monkeypatch.setattr(batch, "train", lambda *a, **k: seen.append(k["torch_threads"]) or real_train(*a, **k))
+    monkeypatch.setattr(batch, "train", lambda *a, **k: seen.append(k["execution"].threads) or real_train(*a, **k))
     cfgs = [lsrl_lab.make_config("gymic", c, preset="smoke", total_steps=200, learning_starts=100, eval_every=200,
                                  eval_episodes=1) for c in ("none", "fix")]
     batch.compare(cfgs, tmp_path / "two", jobs=1, threads=2, progress=False)

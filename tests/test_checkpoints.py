@@ -168,7 +168,7 @@ def test_an_existing_run_is_never_replaced_silently(tmp_path):
 
 
 def _crash_at(cfg, run_dir, step: int) -> None:
-    """Train cfg into run_dir and let it die at env step `step` (runs.LSRL_FAULT), leaving its checkpoints."""
+    """Train cfg into run_dir and let it die at env step `step` (testing.LSRL_FAULT), leaving its checkpoints."""
     os.environ["LSRL_FAULT"] = f"{run_name(cfg)}@{step}"
     try:
         with pytest.raises(RuntimeError, match="fault injected"):

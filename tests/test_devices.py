@@ -65,13 +65,14 @@ def test_a_gpu_checkpoint_resumes_to_the_same_run(tmp_path, monkeypatch):
 
 
 def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
-    """loop.run raises glibc's mmap and trim thresholds once per loop (devices.keep_host_memory); the
-    environment variable opts out; off glibc nothing is set and False says so."""
+    """train raises glibc's mmap and trim thresholds once per run (devices.keep_host_memory, one of the
+    process settings of execution.Execution); the environment variable opts out; off glibc nothing is set
+    and False says so."""
     import platform
 
-    from lsrl_lab import devices, loop
+    from lsrl_lab import devices
     calls = []
-    monkeypatch.setattr(loop, "keep_host_memory", lambda: calls.append(1) or True)
+    monkeypatch.setattr(devices, "keep_host_memory", lambda: calls.append(1) or True)
     cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=300, learning_starts=100, eval_every=300,
                                eval_episodes=1)
     lsrl_lab.train(cfg, progress=False)
@@ -96,17 +97,17 @@ SHORT_THREAD_RUNS = {
 
 @pytest.mark.parametrize("env", list(SHORT_THREAD_RUNS))
 def test_two_torch_threads_give_the_same_run_as_one(env):
-    """torch_threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
+    """threads=2 is a pure speed option here (benchmarks/README.md: Pong's loop 1.6x faster): the
     kernels split rows, not sums, so every switch, statistic and return is bit-identical."""
     cfg = lsrl_lab.make_config(env, "policy", preset="smoke", **SHORT_THREAD_RUNS[env])
-    one = lsrl_lab.train(cfg, progress=False, torch_threads=1)
-    two = lsrl_lab.train(cfg, progress=False, torch_threads=2)
+    one = lsrl_lab.train(cfg, progress=False, threads=1)
+    two = lsrl_lab.train(cfg, progress=False, threads=2)
     assert len(one.switch_steps) > 0
     assert_same_run(one, two)
 
 
 def test_numpy_blas_keeps_one_thread_whatever_torch_gets(monkeypatch):
-    """torch_threads=2 gives torch two threads and numpy's BLAS one: a second BLAS worker only spins on
+    """threads=2 gives torch two threads and numpy's BLAS one: a second BLAS worker only spins on
     the loop's small products and steals a core from torch's threads."""
     from threadpoolctl import threadpool_info
 
@@ -122,7 +123,7 @@ def test_numpy_blas_keeps_one_thread_whatever_torch_gets(monkeypatch):
     monkeypatch.setattr(runs, "run_loop", spy)
     cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=300, learning_starts=100, eval_every=300,
                                eval_episodes=1)
-    lsrl_lab.train(cfg, progress=False, torch_threads=2)
+    lsrl_lab.train(cfg, progress=False, threads=2)
     if not seen[0][1]:
         pytest.skip("threadpoolctl sees no BLAS library in this numpy")
     assert seen == [(2, {1})]
