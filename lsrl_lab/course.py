@@ -29,8 +29,8 @@ writer), a marker left in an exercise (.py or .ipynb, any cell). `release()` wri
 (the package, lessons, exercises, docs, results) without solutions/ or the instructors' notes. `new()`
 scaffolds a working exercise. The CLI runs them as `lsrl-lab exercises new|sync|build|check|release`
 (`--solutions DIR --exercises DIR`); docs/instructors.md walks through them. The self-checks the
-exercises call live in `lsrl_lab.checks`. The lessons' budget (`budget()`) and the shipped results they
-draw from (`shipped_runs()`) are at the end.
+exercises call live in `lsrl_lab.checks`. The lessons' budget (`budget()`) is at the end; the shipped
+results they draw from are read by `lsrl_lab.reporting.shipped_runs`.
 """
 
 from __future__ import annotations
@@ -47,8 +47,7 @@ from pathlib import Path
 from .errors import LsrlError
 
 __all__ = ["BEGIN", "END", "HINT", "SOLUTION_ONLY", "clear_solutions", "exercise_text", "student_text",
-           "notebook_text", "build", "check", "sync", "release", "new", "notebook_is_current", "budget",
-           "shipped_runs"]
+           "notebook_text", "build", "check", "sync", "release", "new", "notebook_is_current", "budget"]
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -558,7 +557,7 @@ def budget(default: str = "quick") -> str:
 
     smoke: seconds (CI, nbmake); quick: minutes on a laptop; paper: the paper's protocol, hours, an
     explicit opt-in (the lesson prints its estimate first). Whatever the budget, the lessons draw the
-    paper's figures from the shipped runs (`shipped_runs`).
+    paper's figures from the shipped runs (`reporting.shipped_runs`).
     """
     chosen = os.environ.get("LSRL_BUDGET", "").strip().lower()
     if not chosen:
@@ -566,14 +565,3 @@ def budget(default: str = "quick") -> str:
     if chosen not in BUDGETS:
         raise LsrlError(f"LSRL_BUDGET={chosen!r} is not a budget (use smoke, quick or paper)")
     return chosen
-
-
-def shipped_runs(domain: str) -> tuple[list, str]:
-    """The runs this repository ships under results/<domain>, and their budget in a few words (for captions)."""
-    from .reporting import budget_of
-    from .runs import load_runs
-    from .shipped import shipped_results
-
-    folder = shipped_results(domain)
-    runs = load_runs(folder)
-    return runs, budget_of(runs, short=True)

@@ -10,18 +10,18 @@ only this registry, so a new domain is one `register(Domain(...))` and touches n
 Env names are "<domain>:<Task>" ("atari:Pong", "mujoco:Hopper"), or the domain's bare name for a domain of
 one env ("gymic"). Every env a domain's `make_env` returns exposes `get_state()` and `set_state(state)`,
 its whole state for a checkpoint (docs/checkpoints.md); one that does not is run with checkpoint_every=0.
-The built-in domains' modules are imported on first use: `names()` imports nothing (`lsrl-lab --help`).
+The built-in domains' modules are imported on first use (`registry.Registry`): `names()` imports nothing.
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from .errors import LsrlError
 from .names import close_matches, name_key
+from .registry import Registry
 
 __all__ = ["Domain", "Figure", "register", "unregister", "names", "get", "of", "canonical_env", "domain_of",
            "make_env"]
@@ -75,8 +75,6 @@ class Domain:
     """Agent values per task from the paper's tables, on top of every preset ({"Humanoid": {"alpha": 0.05}})."""
     requires: tuple[str, ...] = ()
     """Modules its pip extra brings, checked before a batch starts (("ale_py", "cv2"))."""
-    order: int = 100
-    """Where reports and listings put it (the paper's order: GYMIC, Atari, MuJoCo)."""
 
     def report_figures(self) -> tuple[Figure, ...]:
         """Its figures; where it names none, its reward and switching-cost curves per task."""
@@ -109,40 +107,16 @@ class Domain:
         return named
 
 
-_BUILTIN = {"gymic": "lsrl_lab.envs.gymic", "atari": "lsrl_lab.envs.atari", "mujoco": "lsrl_lab.envs.mujoco"}
-_REGISTRY: dict[str, Domain] = {}
+_DOMAINS = Registry("domain", Domain, {"gymic": "lsrl_lab.envs.gymic", "atari": "lsrl_lab.envs.atari",
+                                        "mujoco": "lsrl_lab.envs.mujoco"})
+unregister, names, get = _DOMAINS.unregister, _DOMAINS.names, _DOMAINS.get
 
 
 def register(domain: Domain) -> Domain:
     """File a domain under its name (a second, different domain of that name is refused)."""
-    if not isinstance(domain, Domain):
-        raise LsrlError(f"register takes a lsrl_lab.domains.Domain, got {type(domain).__name__}")
-    if ":" in domain.name or not domain.name.strip():
+    if isinstance(domain, Domain) and (":" in domain.name or not domain.name.strip()):
         raise LsrlError(f"a domain name is one word without ':', got {domain.name!r}")
-    if _REGISTRY.get(domain.name, domain) != domain:
-        raise LsrlError(f"a domain named {domain.name!r} is registered already")
-    _REGISTRY[domain.name] = domain
-    return domain
-
-
-def unregister(name: str) -> None:
-    """Remove a registered domain (a test's toy); unknown names are ignored."""
-    _REGISTRY.pop(name, None)
-
-
-def names() -> list[str]:
-    """Every domain's name, built-in ones first in the paper's order; imports no domain."""
-    extra = sorted((d for n, d in _REGISTRY.items() if n not in _BUILTIN), key=lambda d: (d.order, d.name))
-    return [*_BUILTIN, *(d.name for d in extra)]
-
-
-def get(name: str) -> Domain:
-    """The domain called `name` (a built-in one is imported here, on first use)."""
-    if name not in _REGISTRY and name in _BUILTIN:
-        importlib.import_module(_BUILTIN[name])
-    if name not in _REGISTRY:
-        raise LsrlError(f"unknown domain {name!r}; choose one of {', '.join(names())}")
-    return _REGISTRY[name]
+    return _DOMAINS.register(domain)
 
 
 def canonical_env(name: str) -> str:
@@ -153,7 +127,7 @@ def canonical_env(name: str) -> str:
     if not isinstance(name, str) or not name.strip():
         raise LsrlError(f"env must be a name like 'gymic', 'atari:Pong' or 'mujoco:Hopper', got {name!r}")
     prefix, colon, task = name.strip().partition(":")
-    domain = _REGISTRY.get(prefix.lower()) or (get(prefix.lower()) if prefix.lower() in _BUILTIN else None)
+    domain = get(prefix.lower()) if prefix.lower() in names() else None
     if domain is not None and bool(task) == bool(domain.tasks) and (task or not colon):
         return domain.env(task)
     hint = ""

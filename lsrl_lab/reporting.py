@@ -33,8 +33,9 @@ from . import criteria, domains, metrics, plots
 from .errors import LsrlError
 from .results import domain_table, format_domain_table, group_by_env, intervals, row_of, summarize_domain
 from .runs import RunResult, load_runs
+from .shipped import shipped_results
 
-__all__ = ["report", "Report", "DomainReport", "budget_of", "coverage", "task_table", "fluctuation_table"]
+__all__ = ["report", "Report", "DomainReport", "shipped_runs", "budget_of", "coverage", "task_table", "fluctuation_table"]
 
 
 @dataclass
@@ -57,6 +58,13 @@ class Report:
     out: Path
     domains: dict[str, DomainReport]
     text: str
+
+
+def shipped_runs(domain: str) -> tuple[list[RunResult], str]:
+    """The runs this repository ships under results/<domain> (`shipped.shipped_results`), and their budget
+    in a few words, for captions: what the lessons draw the paper's figures from."""
+    runs = load_runs(shipped_results(domain))
+    return runs, budget_of(runs, short=True)
 
 
 def budget_of(runs: list[RunResult], short: bool = False) -> str:

@@ -147,7 +147,7 @@ from lsrl_lab.envs.gymic import (FEATURE_NAMES, rollout, HOURS_PER_STEP, IV_DOSE
 # training, runs from +13.36 under Feature to +14.34 under FIX: `results/README.md`.)
 
 # %%
-shipped, shipped_budget = course.shipped_runs("gymic")
+shipped, shipped_budget = lsrl_lab.reporting.shipped_runs("gymic")
 fig = plots.plot_comparison(shipped, title=f"Fig. 1 from the shipped runs ({shipped_budget})")
 plt.show()
 

@@ -1061,7 +1061,7 @@ print(f"{len(plan.configs) - len(plan.todo)} of {len(plan.configs)} runs finishe
 # and 400 agent steps the curves are flat and the numbers mean nothing, but the calls are the same.
 
 # %%
-shipped, shipped_budget = course.shipped_runs("atari")
+shipped, shipped_budget = lsrl_lab.reporting.shipped_runs("atari")
 print(f"shipped Atari runs ({shipped_budget}): {lsrl_lab.reporting.coverage(shipped)}")
 fig = plots.plot_atari_summary(shipped, title=f"Fig. 3 from the shipped runs ({shipped_budget})\n"
                                               f"{lsrl_lab.reporting.coverage(shipped)}")

@@ -758,7 +758,7 @@ for c in CRITERIA[1:]:
 # regenerates the figure and its tables from a clean clone.
 
 # %%
-shipped, shipped_budget = course.shipped_runs("mujoco")
+shipped, shipped_budget = lsrl_lab.reporting.shipped_runs("mujoco")
 fig = plots.plot_grid(shipped, ncols=3, title=f"Fig. 5 from the shipped runs ({shipped_budget})\n"
                                               f"{lsrl_lab.reporting.coverage(shipped)}")
 plt.show()

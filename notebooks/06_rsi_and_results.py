@@ -125,7 +125,7 @@ found = lsrl_lab.runs.load_runs(RUN_DIR) if RUN_DIR.is_dir() else []
 if BUDGET != "paper":
     assert all(any(r.config == c for r in found) for c in configs), \
         f"{RUN_DIR} lacks some of the 18 paper runs (results/README.md says how to complete it)"
-    print(f"reading the {len(configs)} shipped runs in {RUN_DIR}: {course.shipped_runs('gymic')[1]}")
+    print(f"reading the {len(configs)} shipped runs in {RUN_DIR}: {lsrl_lab.reporting.shipped_runs('gymic')[1]}")
 elif all(any(r.config == c for r in found) for c in configs):
     print(f"{len(configs)} runs with these configs are already in {RUN_DIR}: loading, not training")
 else:

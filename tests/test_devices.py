@@ -71,17 +71,17 @@ def test_every_loop_keeps_freed_host_memory_where_glibc_allows(monkeypatch):
     import platform
 
     from lsrl_lab import devices
-    calls = []
+    calls, keep_host_memory = [], devices.keep_host_memory
     monkeypatch.setattr(devices, "keep_host_memory", lambda: calls.append(1) or True)
     cfg = lsrl_lab.make_config("gymic", "none", preset="smoke", total_steps=300, learning_starts=100, eval_every=300,
                                eval_episodes=1)
     lsrl_lab.train(cfg, progress=False)
     assert calls == [1]
     monkeypatch.setenv("LSRL_KEEP_HOST_MEMORY", "0")
-    assert devices.keep_host_memory() is False
+    assert keep_host_memory() is False
     monkeypatch.delenv("LSRL_KEEP_HOST_MEMORY")
     if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
-        assert devices.keep_host_memory() is True
+        assert keep_host_memory() is True
 
 
 # Shorter than smoke, one evaluation episode, cut short on Pong and HalfCheetah (whose episodes last 1,000

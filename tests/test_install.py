@@ -52,9 +52,8 @@ def test_missing_results_are_one_line_saying_how_to_point_at_them(tmp_path, monk
 
 
 def test_the_lessons_report_and_lab_use_that_lookup():
-    from lsrl_lab import course, criterion_lab
-    assert criterion_lab.shipped_results is shipped.shipped_results
-    assert "shipped_results" in Path(course.__file__).read_text().split("def shipped_runs")[1]
+    from lsrl_lab import criterion_lab, reporting
+    assert criterion_lab.shipped_results is shipped.shipped_results is reporting.shipped_results
 
 
 def test_metadata_license_is_an_spdx_expression_with_its_file():

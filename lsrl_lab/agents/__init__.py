@@ -11,11 +11,11 @@ The built-in agents' modules (and torch) are imported on first use.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..errors import LsrlError
+from ..registry import Registry
 
 __all__ = ["AgentSpec", "register", "unregister", "names", "get"]
 
@@ -34,38 +34,16 @@ class AgentSpec:
     """build(agent_config, env, *, total_steps, seed, device) -> an agent (lsrl_lab.interface.Agent)."""
 
 
-_BUILTIN = {"rainbow": "lsrl_lab.agents.rainbow", "sac": "lsrl_lab.agents.sac"}
-_REGISTRY: dict[str, AgentSpec] = {}
+_AGENTS = Registry("agent", AgentSpec, {"rainbow": "lsrl_lab.agents.rainbow", "sac": "lsrl_lab.agents.sac"})
+unregister, names, get = _AGENTS.unregister, _AGENTS.names, _AGENTS.get
 
 
 def register(spec: AgentSpec) -> AgentSpec:
     """File an agent under its name (a second, different one of that name is refused)."""
-    if not isinstance(spec, AgentSpec):
-        raise LsrlError(f"register takes a lsrl_lab.agents.AgentSpec, got {type(spec).__name__}")
-    if spec.action_kind not in ("discrete", "continuous"):
-        raise LsrlError(f"agent {spec.name!r}: action_kind must be 'discrete' or 'continuous', got {spec.action_kind!r}")
-    if "learning_starts" not in getattr(spec.config, "__dataclass_fields__", {}):
-        raise LsrlError(f"agent {spec.name!r}: its config {spec.config.__name__} needs a learning_starts field")
-    if _REGISTRY.get(spec.name, spec) != spec:
-        raise LsrlError(f"an agent named {spec.name!r} is registered already")
-    _REGISTRY[spec.name] = spec
-    return spec
-
-
-def unregister(name: str) -> None:
-    """Remove a registered agent (a test's toy); unknown names are ignored."""
-    _REGISTRY.pop(name, None)
-
-
-def names() -> list[str]:
-    """Every agent's name; imports none."""
-    return [*_BUILTIN, *sorted(set(_REGISTRY) - set(_BUILTIN))]
-
-
-def get(name: str) -> AgentSpec:
-    """The agent called `name` (a built-in one is imported here, on first use)."""
-    if name not in _REGISTRY and name in _BUILTIN:
-        importlib.import_module(_BUILTIN[name])
-    if name not in _REGISTRY:
-        raise LsrlError(f"unknown agent {name!r}; choose one of {', '.join(names())}")
-    return _REGISTRY[name]
+    if isinstance(spec, AgentSpec):
+        if spec.action_kind not in ("discrete", "continuous"):
+            raise LsrlError(f"agent {spec.name!r}: action_kind must be 'discrete' or 'continuous', "
+                            f"got {spec.action_kind!r}")
+        if "learning_starts" not in getattr(spec.config, "__dataclass_fields__", {}):
+            raise LsrlError(f"agent {spec.name!r}: its config {spec.config.__name__} needs a learning_starts field")
+    return _AGENTS.register(spec)

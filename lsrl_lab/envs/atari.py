@@ -231,4 +231,4 @@ domains.register(domains.Domain(
     naming="'atari:<Game>' with one of the 56 games in lsrl_lab.envs.atari.GAMES, e.g. 'atari:Pong'",
     figures=(domains.Figure("fig3_atari.png", "Fig. 3, Atari", "plot_atari_summary"),
              domains.Figure("fig4_atari.png", "Fig. 4, Atari", "plot_grid", {"ncols": 4})),
-    human_score=_human_score, requires=("ale_py", "cv2"), order=1))
+    human_score=_human_score, requires=("ale_py", "cv2")))

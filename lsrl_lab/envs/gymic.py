@@ -513,4 +513,4 @@ def presets() -> dict:
 
 domains.register(domains.Domain(
     name="gymic", agent="rainbow", make=lambda _task, _evaluation: GymicEnv(), presets=presets,
-    figures=(domains.Figure("fig1_gymic.png", "Fig. 1, GYMIC", "plot_comparison"),), order=0))
+    figures=(domains.Figure("fig1_gymic.png", "Fig. 1, GYMIC", "plot_comparison"),)))

@@ -122,4 +122,4 @@ domains.register(domains.Domain(
     figures=(domains.Figure("fig5_mujoco.png", "Fig. 5, MuJoCo", "plot_grid", {"ncols": 3}),),
     # the paper's per-task values (App. B's SAC table)
     task_overrides={"Humanoid": {"alpha": 0.05}, "Swimmer": {"lr": 3e-4}},
-    requires=("mujoco", "imageio"), order=2))
+    requires=("mujoco", "imageio")))
