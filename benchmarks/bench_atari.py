@@ -21,8 +21,21 @@ import time
 
 import numpy as np
 import torch
-from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, loop_sps, machine_line,
-                    median_of, report_loop_and_criteria, thread_gain, seconds_per_env_step, summary_line, update_seconds)
+from common import (
+    CRITERIA,
+    act_seconds,
+    env_seconds_per_step,
+    filled_agent,
+    hours,
+    loop_sps,
+    machine_line,
+    median_of,
+    report_loop_and_criteria,
+    seconds_per_env_step,
+    summary_line,
+    thread_gain,
+    update_seconds,
+)
 
 import lsrl_lab
 from lsrl_lab.criteria.feature import feature_similarity

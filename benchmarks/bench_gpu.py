@@ -22,6 +22,7 @@ from common import act_seconds, filled_agent, machine_line, update_seconds
 
 import lsrl_lab
 
+
 def config(env: str, criterion: str, steps: int, learning_starts: int):
     return lsrl_lab.make_config(env, criterion, preset="paper", total_steps=steps, learning_starts=learning_starts,
                                 eval_every=steps, eval_episodes=1, replay_capacity=100_000,

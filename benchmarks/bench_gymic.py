@@ -23,8 +23,8 @@ from common import (
     machine_line,
     median_of,
     report_loop_and_criteria,
-    thread_gain,
     summary_line,
+    thread_gain,
     update_seconds,
 )
 

@@ -15,8 +15,20 @@ from __future__ import annotations
 import argparse
 
 import torch
-from common import (CRITERIA, act_seconds, env_seconds_per_step, filled_agent, hours, machine_line,
-                    median_of, report_loop_and_criteria, thread_gain, seconds_per_env_step, summary_line, update_seconds)
+from common import (
+    CRITERIA,
+    act_seconds,
+    env_seconds_per_step,
+    filled_agent,
+    hours,
+    machine_line,
+    median_of,
+    report_loop_and_criteria,
+    seconds_per_env_step,
+    summary_line,
+    thread_gain,
+    update_seconds,
+)
 
 import lsrl_lab
 

@@ -20,7 +20,7 @@ simulator as gymnasium.make("lsrl_lab/GYMIC-v0").
 
 import importlib
 
-from ._version import __version__
+from ._version import __version__ as __version__  # re-exported: lsrl_lab.__version__
 
 _MODULES = ("batch", "criteria", "envs", "metrics", "results", "runs")
 _NAMES = {"benchmark": "batch", "compare": "batch", "Config": "config", "make_config": "config",

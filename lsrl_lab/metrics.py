@@ -300,7 +300,7 @@ def fluctuation(values: Sequence[float]) -> float:
 
 
 def _welch_p(x: np.ndarray, y: np.ndarray) -> float:
-    from scipy import stats   # here, not at the top: scipy.stats costs every training process ~2 s of import
+    from scipy import stats  # here, not at the top: scipy.stats costs every training process ~2 s of import
 
     x_const = np.all(x == x[0])
     y_const = np.all(y == y[0])

@@ -32,8 +32,8 @@ from . import agents, devices, metrics, testing
 from .checkpoint import Checkpoints
 from .config import Config, make_config
 from .domains import make_env
-from .execution import Execution
 from .errors import LsrlError, require
+from .execution import Execution
 from .interface import agent_losses
 from .live import MetricsLog, live_folder
 from .loop import run as run_loop

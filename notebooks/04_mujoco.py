@@ -828,7 +828,7 @@ for e in ENVS:
     print(f"{e}: lowest cost {by_cost[0]} ({rows[by_cost[0]]['cost']:.0f}); feature ranks "
           f"{by_cost.index('feature') + 1} of 5 ({rows['feature']['cost']:.0f} vs FIX {rows['fix']['cost']:.0f}, "
           f"None {rows['none']['cost']:.0f})")
-    print(f"   fluctuation of the evaluation curve: " + ", ".join(f"{c} {fluct[c]:.1f}" for c in
+    print("   fluctuation of the evaluation curve: " + ", ".join(f"{c} {fluct[c]:.1f}" for c in
           sorted(fluct, key=fluct.get, reverse=True)) + f"  (most: {max(fluct, key=fluct.get)})")
 if LSRL_SMOKE:
     print("\n(smoke: 3 evaluations of 2 episodes per run; the fluctuations are noise, the cost ranks are real)")

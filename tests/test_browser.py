@@ -26,6 +26,7 @@ import uuid
 from pathlib import Path
 
 import pytest
+
 from conftest import require_chromium
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import matplotlib
 import pytest
+
 from conftest import TOY
 
 matplotlib.use("Agg")

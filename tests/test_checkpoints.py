@@ -17,9 +17,9 @@ import warnings
 import numpy as np
 import pytest
 import torch
-from conftest import assert_same_run
 
 import lsrl_lab
+from conftest import assert_same_run
 from lsrl_lab import checkpoint
 from lsrl_lab.checkpoint import CheckpointError, Checkpoints
 from lsrl_lab.errors import LsrlError

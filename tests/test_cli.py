@@ -134,8 +134,8 @@ def test_the_batch_bar_counts_the_env_steps_of_runs_in_progress(monkeypatch):
     import tqdm.auto
 
     import lsrl_lab
-    from lsrl_lab import batch
     from conftest import assert_same_run
+    from lsrl_lab import batch
 
     seen = []
 

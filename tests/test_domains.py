@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import SWITCH_RULES, assert_same_run, expected_switches
 
 import lsrl_lab
+from conftest import SWITCH_RULES, assert_same_run, expected_switches
 from lsrl_lab.errors import LsrlError
 
 DOMAINS = {

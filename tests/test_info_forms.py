@@ -8,9 +8,9 @@ references at the last switch). psi is fed directly with `observe_step`, except 
 
 import numpy as np
 import pytest
-from conftest import SWITCH_RULES
 
 import lsrl_lab
+from conftest import SWITCH_RULES
 from lsrl_lab import checkpoint
 from lsrl_lab.criteria import StepInfo
 from lsrl_lab.criteria.functional import bucket_check_due, doubled, growth, min_eigenvalue

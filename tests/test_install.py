@@ -4,11 +4,11 @@ test suite that says in one line what is missing (docs/reproducibility.md, READM
 import importlib.util
 import subprocess
 import sys
-import tomllib
 import zipfile
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from lsrl_lab import shipped
 from lsrl_lab.errors import LsrlError

@@ -6,9 +6,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import assert_same_run
 
 import lsrl_lab
+from conftest import assert_same_run
 from lsrl_lab import live
 from lsrl_lab.cli import main
 from lsrl_lab.errors import LsrlError

@@ -12,9 +12,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import SWITCH_RULES, assert_same_run, episode_ends, expected_switches
 
 import lsrl_lab
+from conftest import SWITCH_RULES, assert_same_run, episode_ends, expected_switches
 from lsrl_lab.criteria.base import Criterion, Decision
 from lsrl_lab.errors import LsrlError
 from lsrl_lab.loop import SwitchLog, run

@@ -11,6 +11,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import pytest
+
 from conftest import TOY
 
 matplotlib.use("Agg")

@@ -21,7 +21,6 @@ from lsrl_lab.criteria.policy import Policy
 from lsrl_lab.criteria.visitation import Visitation
 from lsrl_lab.errors import LsrlError
 
-
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 

@@ -22,7 +22,6 @@ import re
 import numpy as np
 import torch
 
-
 # --- shared machinery -------------------------------------------------------------------------------
 
 

@@ -12,8 +12,19 @@ from ..criteria.base import StepInfo
 from ..criteria.functional import is_power_of
 from ..criteria.visitation import Visitation
 from ..hashing import SimHash
-from .engine import (_as_bool, _as_kind, _catalogued, _difference, _Failed, _name, _Run, _short, _WrongCall, compare,
-                     register_mistakes)
+from .engine import (
+    _as_bool,
+    _as_kind,
+    _catalogued,
+    _difference,
+    _Failed,
+    _name,
+    _Run,
+    _short,
+    _WrongCall,
+    compare,
+    register_mistakes,
+)
 
 
 def _check_phi(phi, run: _Run, cases: int) -> None:

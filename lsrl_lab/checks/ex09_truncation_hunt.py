@@ -8,7 +8,6 @@ import numpy as np
 
 from .engine import HUNT_HINTS, _catalogued, _name, compare, register_mistakes
 
-
 # --- section 1, the measurement: the exact values of a Markov chain ---------------------------------------
 
 def _chain_cases(rng: np.random.Generator):

@@ -8,7 +8,6 @@ import numpy as np
 
 from .engine import HUNT_HINTS, _catalogued, _name, compare, register_mistakes
 
-
 # --- section 1, the measurement: which stacks leak another episode's frames -------------------------------
 
 def _reference_leaks(stacked_ids):
