@@ -102,7 +102,8 @@ def main() -> None:
         interval = cfg.run.checkpoint_every
         slowdown = save_s / (interval / sps + save_s)
         worst = max(worst, slowdown)
-        print(f"{env_name}: checkpoint of {size / 1e9:.3f} GB (replay at {min(entries or args.capacity, args.capacity):,} entries): "
+        replay = min(entries or args.capacity, args.capacity)
+        print(f"{env_name}: checkpoint of {size / 1e9:.3f} GB (replay at {replay:,} entries): "
               f"save {save_s:.2f} s, load {load_s:.2f} s; loop {sps:.0f} SPS, every {interval:,} env steps "
               f"-> slowdown {100 * slowdown:.2f} %")
     print(f"worst loop slowdown from checkpoints at the paper presets' intervals: {100 * worst:.2f} % "

@@ -65,7 +65,8 @@ def main():
     figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
                                        criteria=["none", *criteria])
     env_ok = "holds" if 1 / env_s >= 20_000 else "not yet"
-    print(summary_line("Rainbow on GYMIC", figures, 1_000, f"env alone {1 / env_s:,.0f} steps/s (target >= 20,000: {env_ok})"))
+    print(summary_line("Rainbow on GYMIC", figures, 1_000,
+                       f"env alone {1 / env_s:,.0f} steps/s (target >= 20,000: {env_ok})"))
 
 
 if __name__ == "__main__":

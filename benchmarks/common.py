@@ -137,7 +137,8 @@ def summary_line(label: str, figures: dict, target_sps: float, extra: str = "") 
     """The last line of a bench: the figure its target is about, and whether each target holds."""
     sps, bound, ratios = figures["sps"], figures["bound"], figures["criteria"]
     worst = min(ratios, key=ratios.get) if ratios else None
-    parts = [f"{label}: {sps:,.1f} SPS under none (target >= {target_sps:,.0f}: {'holds' if sps >= target_sps else 'not yet'})",
+    holds = "holds" if sps >= target_sps else "not yet"
+    parts = [f"{label}: {sps:,.1f} SPS under none (target >= {target_sps:,.0f}: {holds})",
              f"{sps / bound:.1%} of its bound (target >= 90%: {'holds' if sps >= 0.9 * bound else 'not yet'})"]
     if worst is not None:
         parts.append(f"slowest criterion {worst} at {ratios[worst]:.1%} of none "

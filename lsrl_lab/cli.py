@@ -103,7 +103,8 @@ def _parser() -> argparse.ArgumentParser:
                               formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs)
 
     common = _Parser(add_help=False)
-    common.add_argument("--env", default="gymic", help="environment: gymic, atari:<Game> (e.g. atari:Pong) or mujoco:<Task> (e.g. mujoco:Hopper); default gymic")
+    common.add_argument("--env", default="gymic", help="environment: gymic, atari:<Game> (e.g. atari:Pong) or "
+                        "mujoco:<Task> (e.g. mujoco:Hopper); default gymic")
     common.add_argument("--set", nargs="*", metavar="NAME=VALUE", default=[],
                         help="override config fields by name, e.g. --set sigma_f=0.98 total_steps=50000 "
                              "(the names are listed below)")
@@ -194,8 +195,9 @@ def _parser() -> argparse.ArgumentParser:
         "lsrl-lab lab examples/my_criterion.py --domain atari --envs Pong --dry-run",
         "lsrl-lab lab examples/my_criterion.py --domain mujoco --envs Hopper --seeds 0"])
     lb.add_argument("file", help="a .py file defining a Criterion subclass (e.g. examples/my_criterion.py)")
-    lb.add_argument("--domain", default="gymic", choices=domains.names(), help="whose shipped results: gymic (the paper "
-                    "preset), atari (Pong, Breakout) or mujoco (Hopper, HalfCheetah), quick preset (default: gymic)")
+    lb.add_argument("--domain", default="gymic", choices=domains.names(),
+                    help="whose shipped results: gymic (the paper preset), atari (Pong, Breakout) or mujoco "
+                         "(Hopper, HalfCheetah), quick preset (default: gymic)")
     lb.add_argument("--envs", default=None, help="comma-separated subset of the shipped games or tasks, e.g. Pong "
                     "(default: every one the results hold)")
     lb.add_argument("--name", default=None, help="which criterion, if the file defines several")
@@ -407,7 +409,8 @@ def cmd_exercises(args) -> int:
     if args.name:
         raise LsrlError(f"exercises {args.action} takes no name (only `exercises new NAME` and `release DIR` do)")
     if args.action == "sync":
-        written = course.sync(args.solutions, "notebooks") if Path("notebooks").is_dir() else course.sync(args.solutions)
+        folders = ("notebooks",) if Path("notebooks").is_dir() else ()
+        written = course.sync(args.solutions, *folders)
         print(f"{len(written)} notebook twin(s) rewritten" + "".join(f"\n  {p}" for p in written))
         return 0
     if args.action == "build":

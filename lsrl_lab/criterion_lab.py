@@ -60,8 +60,9 @@ def load_criterion_file(path: str | os.PathLike, name: str | None = None) -> typ
         found = [c for c in found if c.name == name]
     if len(found) != 1:
         names = ", ".join(c.name for c in found) or "none"
-        raise LsrlError(f"{path} defines {len(found)} criterion classes with a name ({names}); "
-                        f"{'pass --name to pick one' if found else 'define one: a dataclass subclass of lsrl_lab.criteria.base.Criterion with name, label and order'}")
+        what = ("pass --name to pick one" if found else
+                "define one: a dataclass subclass of lsrl_lab.criteria.base.Criterion with name, label and order")
+        raise LsrlError(f"{path} defines {len(found)} criterion classes with a name ({names}); {what}")
     return found[0]
 
 

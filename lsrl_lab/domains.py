@@ -100,7 +100,8 @@ class Domain:
         """Env names of all its tasks, or of the named ones (any spelling, with or without the prefix)."""
         if not tasks:
             return [self.env(t) for t in self.tasks] if self.tasks else [self.name]
-        named = [canonical_env(t if ":" in t or not self.tasks else f"{self.name}:{t}") for t in map(str.strip, tasks) if t]
+        named = [canonical_env(t if ":" in t or not self.tasks else f"{self.name}:{t}")
+                 for t in map(str.strip, tasks) if t]
         other = [e for e in named if e.partition(":")[0] != self.name]
         if other:
             raise LsrlError(f"{', '.join(other)}: not an env of the {self.name} domain")

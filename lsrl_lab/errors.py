@@ -43,7 +43,8 @@ def check_types(cls, values: dict) -> None:
         elif kind is int:
             ok, what = is_count(value, minimum=-(2**63)), "an integer"
         elif kind is float:
-            ok, what = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool), "a number"
+            number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+            ok, what = number, "a number"
         elif kind is str:
             ok, what = isinstance(value, str), "a name"
         else:

@@ -29,7 +29,8 @@ def color_of(result) -> str | None:
 def linestyle_of(result) -> str:
     """Solid for a criterion, dashed for a named ablation of it (criteria.row: info's text form), which
     shares its criterion's colour."""
-    return "--" if criteria.row(result.config.criterion, result.config.criterion_params) != result.config.criterion else "-"
+    ablation = criteria.row(result.config.criterion, result.config.criterion_params) != result.config.criterion
+    return "--" if ablation else "-"
 
 
 def _group(results, key=label) -> dict[str, list]:

@@ -35,7 +35,8 @@ from .results import domain_table, format_domain_table, group_by_env, intervals,
 from .runs import RunResult, load_runs
 from .shipped import shipped_results
 
-__all__ = ["report", "Report", "DomainReport", "shipped_runs", "budget_of", "coverage", "task_table", "fluctuation_table"]
+__all__ = ["report", "Report", "DomainReport", "shipped_runs", "budget_of", "coverage", "task_table",
+           "fluctuation_table"]
 
 
 @dataclass

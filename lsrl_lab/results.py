@@ -170,7 +170,8 @@ def intervals(results: list[RunResult], reference: str = "none", sigma: float = 
     for env, rows in by_env.items():
         for crit in [n for n in names if n in rows]:
             key = (env, crit)
-            iq = metrics.stratified_bootstrap({key: strata[key]}, lambda d: metrics.iqm(d[key][:, 0]), reps, level, seed)
+            iq = metrics.stratified_bootstrap({key: strata[key]}, lambda d: metrics.iqm(d[key][:, 0]), reps, level,
+                                              seed)
             rs = metrics.stratified_bootstrap({key: strata[key], (env, reference): strata[(env, reference)]},
                                               lambda d: env_rsi(d, env, crit), reps, level, seed)
             out.append({"env": env, "criterion": crit, "seeds": len(strata[key]),

@@ -3,9 +3,9 @@
 A run folder holds config.json (the config plus library versions and git commit), eval_curve.csv,
 episode_returns.csv, switches.csv, trace.npz (the adaptive criterion's statistic at every check),
 records.npz where the criterion kept named tables (None's Fig. 2 probe), summary.json and metrics.csv
-(the metrics the run streamed while it trained, `live`). It is built in a temporary sibling folder and renamed into place only when complete,
-so a crash or Ctrl-C never leaves a half-written run. Tables over many runs are in `results`, batches of
-runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
+(the metrics the run streamed while it trained, `live`). It is built in a temporary sibling folder and
+renamed into place only when complete, so a crash or Ctrl-C never leaves a half-written run. Tables over
+many runs are in `results`, batches of runs in `batch`. Taught in notebooks/02_gymic and 06_rsi_and_results.
 """
 
 from __future__ import annotations
@@ -127,7 +127,8 @@ def run_name(config: Config) -> str:
         return name
     # the digest takes the cadence at the preset's value: no cadence changes a name, and the names made
     # before the cadence left the run's identity stay what they were
-    named = dataclasses.replace(config, run=dataclasses.replace(config.run, checkpoint_every=preset.run.checkpoint_every))
+    cadence = preset.run.checkpoint_every
+    named = dataclasses.replace(config, run=dataclasses.replace(config.run, checkpoint_every=cadence))
     settings = named.to_dict()
     if not settings["run"]["eval_max_steps"]:   # uncapped: the names made before the cap existed stay
         del settings["run"]["eval_max_steps"]
@@ -324,8 +325,9 @@ def load_run(run_dir: str | os.PathLike) -> RunResult:
     for name, expected in summary.get("files", {}).items():
         text = (d / name).read_text()
         if hashlib.sha256(text.encode()).hexdigest() != expected["sha256"]:
-            raise LsrlError(f"run folder {d}: {name} has {max(len(text.splitlines()) - 1, 0)} rows where {expected['rows']} "
-                            f"were written, or was edited (its checksum differs); delete the folder and rerun that run")
+            raise LsrlError(f"run folder {d}: {name} has {max(len(text.splitlines()) - 1, 0)} rows where "
+                            f"{expected['rows']} were written, or was edited (its checksum differs); delete the "
+                            f"folder and rerun that run")
     if result.switching_cost != summary.get("switching_cost"):
         raise LsrlError(f"run folder {d} is inconsistent (switches.csv disagrees with summary.json); "
                         f"delete it and rerun that run")

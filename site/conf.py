@@ -14,9 +14,11 @@ project = "lsrl_lab: a course on low-switching-cost RL"
 author = "lsrl_lab"
 root_doc = "site/index"
 extensions = ["myst_nb"]
-include_patterns = ["site/*.md", "site/_generated/*.md", "notebooks/*.ipynb", "exercises/*.ipynb", "docs/*.md", "results/README.md"]
+include_patterns = ["site/*.md", "site/_generated/*.md", "notebooks/*.ipynb", "exercises/*.ipynb", "docs/*.md",
+                    "results/README.md"]
 # docs/instructors.md is for instructors: `lsrl-lab exercises release` leaves it out of the student tree too
-exclude_patterns = ["build", "solutions", "docs/instructors.md", "docs/answers.md", ".venv", ".ci-venv", "**/.ipynb_checkpoints"]
+exclude_patterns = ["build", "solutions", "docs/instructors.md", "docs/answers.md", ".venv", ".ci-venv",
+                    "**/.ipynb_checkpoints"]
 
 myst_enable_extensions = ["dollarmath", "amsmath"]
 myst_heading_anchors = 4

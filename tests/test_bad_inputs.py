@@ -36,7 +36,8 @@ CLI_CASES = [
     # ranges
     (RUN + ["--criterion", "none", "--seed", "-1"], "seed must be an integer from 0 to 4294967295"),
     (RUN + ["--criterion", "none", "--seed", str(2**32)], "seed must be an integer from 0 to 4294967295"),
-    (RUN + ["--criterion", "none", "--set", "learning_starts=2000"], r"learning_starts \(2000\) must be below total_steps"),
+    (RUN + ["--criterion", "none", "--set", "learning_starts=2000"],
+     r"learning_starts \(2000\) must be below total_steps"),
     (RUN + ["--criterion", "none", "--set", "gamma=0"], r"gamma must lie in \(0, 1\]"),
     (RUN + ["--criterion", "none", "--set", "gamma=1.5"], r"gamma must lie in \(0, 1\]"),
     (RUN + ["--criterion", "none", "--set", "replay_capacity=10"], "replay_capacity .* one batch plus the n-step"),
@@ -169,7 +170,10 @@ def test_a_crashed_save_leaves_no_hidden_folder_behind(a_run, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
-@pytest.mark.parametrize("module, env, extra", [("ale_py", "atari:Pong", "atari"), ("mujoco", "mujoco:Hopper", "mujoco")])
+EXTRA_CASES = [("ale_py", "atari:Pong", "atari"), ("mujoco", "mujoco:Hopper", "mujoco")]
+
+
+@pytest.mark.parametrize("module, env, extra", EXTRA_CASES)
 def test_a_missing_extra_names_both_install_commands(monkeypatch, module, env, extra):
     monkeypatch.setitem(sys.modules, module, None)
     with pytest.raises(LsrlError) as e:
@@ -250,7 +254,7 @@ def test_lab_dry_run_plans_a_new_criterion_file_against_the_shipped_results(doma
 
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
-@pytest.mark.parametrize("module, env, extra", [("ale_py", "atari:Pong", "atari"), ("mujoco", "mujoco:Hopper", "mujoco")])
+@pytest.mark.parametrize("module, env, extra", EXTRA_CASES)
 def test_a_missing_extra_is_refused_once_before_any_run(module, env, extra, jobs, tmp_path, monkeypatch, capsys):
     """Without the Atari extra, `compare --env atari:Pong` started all six runs and printed the same install
     hint six times."""

@@ -108,7 +108,8 @@ def lab(tmp_path_factory):
     log = (tmp / "lab.log").open("w")
     proc = subprocess.Popen([sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1",
                              f"--port={port}", f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}",
-                             "--ServerApp.port_retries=0", "--allow-root"], env=env, stdout=log, stderr=subprocess.STDOUT)
+                             "--ServerApp.port_retries=0", "--allow-root"],
+                            env=env, stdout=log, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 60
@@ -183,7 +184,8 @@ def test_lesson_runs_and_the_explorer_is_live(lab, browser, artifacts):
 
     # Run -> Run All Cells, as a student does.
     driver.find_element("xpath", "//div[contains(@class,'lm-MenuBar-itemLabel') and text()='Run']").click()
-    run_all = "//li[contains(@class,'lm-Menu-item')][.//div[contains(@class,'lm-Menu-itemLabel') and text()='Run All Cells']]"
+    run_all = ("//li[contains(@class,'lm-Menu-item')]"
+               "[.//div[contains(@class,'lm-Menu-itemLabel') and text()='Run All Cells']]")
     _wait(lambda: driver.find_elements("xpath", run_all), 10, "the Run menu")[0].click()
 
     def finished():
@@ -246,7 +248,8 @@ def test_lesson_runs_and_the_explorer_is_live(lab, browser, artifacts):
     moved = _wait(lambda: len(_legend(last)[1]) == 2 and _legend(last), 30, "the legend of the moved slider")
     (own_thr, own_count), (new_thr, new_count) = moved[1]
     assert (own_thr, own_count) == own[1][0]
-    assert abs(new_thr - float(after_value)) < 1e-4, f"the figure drew threshold {new_thr}, the slider says {after_value}"
+    assert abs(new_thr - float(after_value)) < 1e-4, \
+        f"the figure drew threshold {new_thr}, the slider says {after_value}"
     assert new_count != own_count, f"moving the slider from {own_thr} to {new_thr} left the switch count at {own_count}"
     print(f"explorer: sigma_f {own_thr} -> {new_thr}, replayed switches {own_count} -> {new_count}")
     page = driver.find_element("css selector", ".jp-Notebook").text

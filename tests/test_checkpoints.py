@@ -52,7 +52,8 @@ def _same_tensors(a, b):
 def _kill_after_a_checkpoint(config, run_dir, seconds_after: float):
     """Train in a subprocess and SIGKILL it `seconds_after` its first checkpoint appears."""
     args = [sys.executable, "-c", "import sys, lsrl_lab, json; "
-            "cfg = lsrl_lab.Config.from_dict(json.loads(sys.argv[1])); lsrl_lab.train(cfg, sys.argv[2], progress=False)",
+            "cfg = lsrl_lab.Config.from_dict(json.loads(sys.argv[1])); "
+            "lsrl_lab.train(cfg, sys.argv[2], progress=False)",
             __import__("json").dumps(config.to_dict()), str(run_dir)]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=run_dir.parent)
     folder, deadline = checkpoint_folder(run_dir), time.time() + 120

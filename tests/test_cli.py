@@ -43,7 +43,8 @@ def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     assert (out / "comparison.png").stat().st_size > 10_000
     assert (out / "rsi_table.txt").read_text().strip() in printed
     names = sorted(p.name for p in out.iterdir() if p.is_dir())
-    assert len(names) == 2 and names[0].startswith("gymic-fix-smoke-seed0-") and names[1].startswith("gymic-none-smoke-seed0-")
+    assert len(names) == 2
+    assert names[0].startswith("gymic-fix-smoke-seed0-") and names[1].startswith("gymic-none-smoke-seed0-")
     stamp = (out / names[0] / "summary.json").stat().st_mtime_ns
     argv = ["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),
             "--set", "total_steps=800", "learning_starts=200", "--resume"]

@@ -12,7 +12,8 @@ from lsrl_lab.errors import LsrlError
 
 def test_paper_defaults():
     cfg = make_config(env="gymic", criterion="feature", preset="paper")
-    assert (cfg.total_steps, cfg.eval_every, cfg.eval_episodes) == (100_000, 2_000, 100)  # 5 evaluations in the last 10%
+    # 5 evaluations in the last 10%
+    assert (cfg.total_steps, cfg.eval_every, cfg.eval_episodes) == (100_000, 2_000, 100)
     a = cfg.agent
     # App. B.1 table (GYMIC target update 1K)
     assert (a.lr, a.adam_eps, a.minibatch_size, a.gamma, a.multi_step) == (6.25e-5, 1.5e-4, 32, 0.99, 3)

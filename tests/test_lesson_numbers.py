@@ -155,7 +155,8 @@ def test_lesson_04_per_run_hours_and_totals_agree():
     section5 = re.search(r"\*\*(\d\.\d)–(\d\.\d) h per paper run\*\*", text)
     assert header and section5 and header.groups() == section5.groups(), (header, section5)
     lo, hi = map(float, header.groups())
-    slices = [tuple(map(float, m)) for m in re.findall(r"(\d\.\d)–(\d\.\d) ms (?:per env step )?on (?:Hopper|Swimmer)", text)]
+    slices = [tuple(map(float, m))
+              for m in re.findall(r"(\d\.\d)–(\d\.\d) ms (?:per env step )?on (?:Hopper|Swimmer)", text)]
     assert slices
     learning = c.total_steps - c.agent.learning_starts
     assert min(s[0] for s in slices) * learning / 3.6e6 == pytest.approx(lo, abs=0.1)

@@ -305,7 +305,8 @@ def test_smoke_info_doubling(runs):
     assert np.all(r.switch_statistic >= 2.0)                  # lambda_min at least doubled
     growth_at = dict(zip(r.trace[:, 0].astype(int), r.trace[:, 1]))
     assert all(growth_at[k] >= 2.0 for k in r.switch_steps)
-    assert r.switch_steps.tolist() == expected_switches([k for k, g in growth_at.items() if g >= 2.0], UPDATE_STEPS, TOTAL)
+    doubled = [k for k, g in growth_at.items() if g >= 2.0]
+    assert r.switch_steps.tolist() == expected_switches(doubled, UPDATE_STEPS, TOTAL)
 
 
 # ================================================================================== determinism

@@ -51,7 +51,8 @@ def test_first_code_cell_is_the_budget_cell(notebook):
     """(after a lesson's setup cell, which installs the package where it is missing: test_setup_cell.py)"""
     nb = nbformat.read(notebook, as_version=4)
     first = next(c for c in nb.cells if c.cell_type == "code" and "setup" not in c.metadata.get("tags", []))
-    assert "parameters" in first.metadata.get("tags", []), f"{notebook.name}: first code cell must be tagged 'parameters'"
+    assert "parameters" in first.metadata.get("tags", []), \
+        f"{notebook.name}: first code cell must be tagged 'parameters'"
     if notebook.parent.name == "notebooks":  # lessons: one budget, LSRL_BUDGET, quick unless opted into paper
         assert "BUDGET = course.budget()" in first.source, f"{notebook.name}: the budget cell must call course.budget()"
     else:

@@ -155,7 +155,8 @@ def test_a_zero_switching_cost_is_drawn_on_the_cost_axis(atari_runs):
 
 def test_an_ablation_row_is_dashed_in_its_criterions_colour():
     """Info's text form ("info-text") shares Info's colour; solid beside dashed tells them apart."""
-    runs = [_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10, 20]), _run("gymic", "info", [(0, 1.0), (100, 3.0)], [50])]
+    runs = [_run("gymic", "none", [(0, 1.0), (100, 2.0)], [10, 20]),
+            _run("gymic", "info", [(0, 1.0), (100, 3.0)], [50])]
     text = _run("gymic", "info", [(0, 1.0), (100, 1.5)], [])
     text.config = make_config(env="gymic", criterion="info", preset="smoke", total_steps=100, learning_starts=0,
                               form="text")

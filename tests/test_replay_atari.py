@@ -321,16 +321,13 @@ def test_recent_states_are_observations_the_agent_saw(recent):
 
 
 def test_recent_states_marker_at_the_oldest_edge_of_a_wrapped_window():
-    """Regression (replay.py `recent_states`, fixed by leaving one more entry out): once the ring has wrapped, the window is the newest
-    capacity - (stack - 1) entries, but a marker drawn at its oldest edge is replaced by the entry just
-    before it, which is one of the stack - 1 entries whose stack now reads the newest frames.
-
-    capacity 8, stack 2, n 1. Episode A: frames 1, 2, 3 at pos 0..2, marker (frame 4) at pos 3.
-    Episode B: frames 10..15 at pos 4..7, 0, 1; pos = 2. The window is pos 1 back to pos 3; pos 3 is
-    A's marker -> pos 2 (frame 3, h 2) -> stack [pos 1, pos 2] = [15, 3], never an observation (the
-    agent acted from [2, 3] there, no longer rebuildable). The window's sound states are B's [0, 10]
-    and [f - 1, f].
-    """
+    """Regression (replay.py `recent_states`, fixed by leaving one more entry out): once the ring has wrapped, the
+    window is the newest capacity - (stack - 1) entries, but a marker drawn at its oldest edge is replaced by
+    the entry just before it, which is one of the stack - 1 entries whose stack now reads the newest frames.
+    capacity 8, stack 2, n 1. Episode A: frames 1, 2, 3 at pos 0..2, marker (frame 4) at pos 3. Episode B:
+    frames 10..15 at pos 4..7, 0, 1; pos = 2. The window is pos 1 back to pos 3; pos 3 is A's marker -> pos 2
+    (frame 3, h 2) -> stack [pos 1, pos 2] = [15, 3], never an observation (the agent acted from [2, 3] there,
+    no longer rebuildable). The window's sound states are B's [0, 10] and [f - 1, f]."""
     rb = PrioritizedReplay(8, (1,), np.uint8, stack=2, multi_step=1, gamma=0.5, seed=0)
     for h, f in enumerate([1, 2, 3]):
         rb.add(np.array([f], np.uint8), 0, 0.0, h)

@@ -451,7 +451,8 @@ def test_initialisation_is_xavier_with_zero_biases_by_default():
         fan_out, fan_in = m.weight.shape
         assert m.weight.abs().max() <= math.sqrt(6.0 / (fan_in + fan_out)) + 1e-7
     torch_default = make_agent(init="torch")
-    assert any(torch.count_nonzero(m.bias) > 0 for m in torch_default.online.modules() if isinstance(m, torch.nn.Linear))
+    linear = [m for m in torch_default.online.modules() if isinstance(m, torch.nn.Linear)]
+    assert any(torch.count_nonzero(m.bias) > 0 for m in linear)
     with pytest.raises(LsrlError, match="init must be"):
         small_config(init="he")
 

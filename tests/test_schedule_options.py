@@ -145,7 +145,8 @@ def test_min_checks_counts_only_checks_after_an_update_and_survives_a_checkpoint
 def test_min_checks_is_validated():
     one_line_error("min_checks must be an integer >= 0", lambda: criteria.make("feature", min_checks=-1))
     one_line_error("min_checks must be", lambda: make_config(criterion="feature", min_checks=2.5))
-    assert make_config(criterion="feature", min_checks=10_000, check="periodic", check_every=4).make_criterion().min_checks == 10_000
+    cfg = make_config(criterion="feature", min_checks=10_000, check="periodic", check_every=4)
+    assert cfg.make_criterion().min_checks == 10_000
 
 
 # ====================================================== SAC: updates during the random warm-up
@@ -196,9 +197,11 @@ def test_update_starts_deploys_nothing_before_the_warm_up_ends():
 
 
 def test_update_starts_is_validated():
-    one_line_error("update_starts must be None or an integer from 0 to learning_starts", lambda: small_sac(update_starts=101))
+    one_line_error("update_starts must be None or an integer from 0 to learning_starts",
+                   lambda: small_sac(update_starts=101))
     one_line_error("update_starts must be", lambda: small_sac(update_starts=-1))
-    one_line_error("update_starts must be", lambda: make_config(env="mujoco:Hopper", criterion="none", update_starts=2.5))
+    one_line_error("update_starts must be",
+                   lambda: make_config(env="mujoco:Hopper", criterion="none", update_starts=2.5))
     assert make_config(env="mujoco:Hopper", criterion="none", update_starts=2_000).agent.update_starts == 2_000
 
 
@@ -236,5 +239,6 @@ def test_sac_code_counting_from_the_first_step_without_a_hold():
 
 
 def test_pause_pending_needs_hold():
-    one_line_error("pause_pending=True .* needs hold=True", lambda: criteria.make("visitation", pause_pending=True, hold=False))
+    one_line_error("pause_pending=True .* needs hold=True",
+                   lambda: criteria.make("visitation", pause_pending=True, hold=False))
     assert criteria.make("visitation", pause_pending=True).pause_pending

@@ -20,8 +20,8 @@ _spec = importlib.util.spec_from_file_location("setup_cell", ROOT / "tools" / "s
 setup_cell = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(setup_cell)
 LESSONS = [p.stem for p in setup_cell.LESSONS]
-EXTRAS = set(re.findall(r"^(\w+) = \[", (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1]
-                        .split("\n[")[0], re.M))
+_OPTIONAL = (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1].split("\n[")[0]
+EXTRAS = set(re.findall(r"^(\w+) = \[", _OPTIONAL, re.M))
 
 
 def cell_namespace(**env) -> dict:
@@ -124,7 +124,8 @@ def test_the_readme_and_the_site_open_every_lesson_in_colab_and_binder(page):
     text = (ROOT / page).read_text()
     owner_name = cell_namespace()["REPOSITORY"].removeprefix("https://github.com/")
     named = set(re.findall(r"(?:github\.com|/gh)/([\w.-]+/lsrl_lab)\b", text))
-    assert named == {owner_name}, f"{page} names the repository as {named - {owner_name}}, pyproject.toml as {owner_name}"
+    assert named == {owner_name}, \
+        f"{page} names the repository as {named - {owner_name}}, pyproject.toml as {owner_name}"
     for lesson in LESSONS if page != "site/run.md" else ():  # run.md explains; the links are in the tables
         colab = f"https://colab.research.google.com/github/{owner_name}/blob/main/notebooks/{lesson}.ipynb"
         binder = f"https://mybinder.org/v2/gh/{owner_name}/HEAD?labpath=notebooks%2F{lesson}.ipynb"

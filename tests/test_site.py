@@ -26,7 +26,8 @@ pytestmark = pytest.mark.xdist_group("site")
 
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
 EXERCISES = sorted(p.stem for p in (ROOT / "exercises").glob("*.ipynb"))
-DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md") if p.stem not in ("instructors", "answers"))  # not for students
+# instructors.md and answers.md are not for students
+DOCS = sorted(p.stem for p in (ROOT / "docs").glob("*.md") if p.stem not in ("instructors", "answers"))
 REPORTS = sorted((ROOT / "results").glob("*/report"))
 IMG = re.compile(r'<img[^>]*\ssrc="([^"]+)"')
 
@@ -151,7 +152,8 @@ def test_the_site_tells_the_truth_about_binder():
               "site/index.md": "**Binder** does not work yet"}
     for page, claim in claims.items():
         says_none = claim in (ROOT / page).read_text()
-        assert says_none == (not files), f"{page}'s Binder text is out of date: the root has {files or 'no Binder file'}"
+        assert says_none == (not files), \
+            f"{page}'s Binder text is out of date: the root has {files or 'no Binder file'}"
 
 
 # --- the build's check of executed notebooks, on hand-made ones ------------------------------------

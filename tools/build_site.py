@@ -9,8 +9,8 @@ CPU; the lessons draw the paper's figures from results/ in every budget), --jobs
 once, one kernel each; default: every core). The notebooks are executed first, `jobs` at a time, each in
 its own folder as Jupyter runs it, into a jupyter-cache under <out>/.jupyter_cache; Sphinx (MyST-NB's
 cache mode) then renders those outputs instead of executing the notebooks again one after another. The
-configuration is site/conf.py. The build stops with one line when a lesson cell errs, or an exercise cell errs other than
-with its own "not implemented yet" check (students get exercises with the parts to write left out).
+configuration is site/conf.py. The build stops with one line when a lesson cell errs, or an exercise cell
+errs other than with its own "not implemented yet" check (students get exercises with the parts to write left out).
 """
 
 from __future__ import annotations
@@ -117,7 +117,8 @@ def executed_copies(cache_path: Path, executed: Path) -> None:
 def build(out: Path, budget: str, jobs: int | None = None) -> tuple[float, dict[str, float]]:
     """Execute the notebooks `jobs` at a time (default: every core), then run Sphinx on the repository into
     `out`; return the wall time and each notebook's seconds. SystemExit with one line on failure."""
-    missing = [m for m in ("sphinx", "myst_nb", "sphinx_book_theme", "jupyter_cache") if importlib.util.find_spec(m) is None]
+    needed = ("sphinx", "myst_nb", "sphinx_book_theme", "jupyter_cache")
+    missing = [m for m in needed if importlib.util.find_spec(m) is None]
     if missing:
         sys.exit(f"the site needs the site extra ({', '.join(missing)} missing): pip install -e \".[site]\"")
     env = dict(os.environ, LSRL_BUDGET=budget)

@@ -1,13 +1,13 @@
 """Adam on torch's fused kernel, without `torch.optim.Optimizer` (the agents' `fused_adam=True`).
 
-`torch.optim.Optimizer` wraps its methods so that `torch.compile` leaves them alone, and the first call of
-any of them imports `torch._dynamo`: 2-3.5 s of every fresh process that builds an agent (a run in a
-worker process, a lesson's kernel, a CLI command; benchmarks/bench_startup.py measured 2.15 s on a 2-core
-Xeon), and every step passes through that wrapper. `FusedAdam` makes the call that `torch.optim.Adam(fused=True)` makes, and
-nothing else: the step counts go up by one (`torch._foreach_add_`), then one `torch._fused_adam_` over the
-parameters that have a gradient, in the same order, with the same arguments. So every update is
-bit-identical to torch's (tests/test_adam.py), and `state_dict` has torch's layout: a checkpoint written
-with either optimizer resumes under the other.
+`torch.optim.Optimizer` wraps its methods so that `torch.compile` leaves them alone, and the first call of any
+of them imports `torch._dynamo`: 2-3.5 s of every fresh process that builds an agent (a run in a worker
+process, a lesson's kernel, a CLI command; benchmarks/bench_startup.py measured 2.15 s on a 2-core Xeon), and
+every step passes through that wrapper. `FusedAdam` makes the call that `torch.optim.Adam(fused=True)` makes,
+and nothing else: the step counts go up by one (`torch._foreach_add_`), then one `torch._fused_adam_` over the
+parameters that have a gradient, in the same order, with the same arguments. So every update is bit-identical
+to torch's (tests/test_adam.py), and `state_dict` has torch's layout: a checkpoint written with either
+optimizer resumes under the other.
 
 Adam (Kingma & Ba 2015) without weight decay or AMSGrad, as the paper's Rainbow and SAC use it. The
 unfused path (`fused_adam=False`) stays `torch.optim.Adam`.

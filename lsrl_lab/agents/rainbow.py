@@ -90,7 +90,8 @@ class RainbowConfig:
                      "target_update", "hidden", "stream_hidden", "stack", "bonus_hash_dim"):
             require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
         require(self.encoder in ENCODERS, f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
-        require(self.precision in PRECISIONS, f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        require(self.precision in PRECISIONS,
+                f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         require(not self.channels_last or self.encoder == "nature_cnn",
                 "channels_last applies to the Nature CNN only (encoder='nature_cnn'); leave it False for the MLP")
         require(is_count(self.learning_starts, 0),

@@ -97,9 +97,10 @@ class SACConfig:
             require(is_count(getattr(self, name)), f"{name} must be a positive integer, got {getattr(self, name)!r}")
         require(is_count(self.learning_starts, 0),
                 f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
-        require(self.update_starts is None or (is_count(self.update_starts, 0) and self.update_starts <= self.learning_starts),
-                f"update_starts must be None or an integer from 0 to learning_starts ({self.learning_starts}) env steps, "
-                f"got {self.update_starts!r} (the authors' code: 2000)")
+        require(self.update_starts is None
+                or (is_count(self.update_starts, 0) and self.update_starts <= self.learning_starts),
+                f"update_starts must be None or an integer from 0 to learning_starts ({self.learning_starts}) "
+                f"env steps, got {self.update_starts!r} (the authors' code: 2000)")
         window = self.minibatch_size + 1 + self.stack
         require(self.replay_capacity >= window,
                 f"replay_capacity ({self.replay_capacity}) must hold one batch plus a transition and a stack "
@@ -351,8 +352,8 @@ class SACAgent:
             mean, log_std = self.online(next_obs)
             u = torch.addcmul(mean, log_std.exp(), noise[0])
             next_in = torch.cat([next_obs, torch.tanh(u)], 1)
-            y = sac_target(reward, discount, self.q1_target(next_in).squeeze(1),
-                           self.q2_target(next_in).squeeze(1), tanh_gaussian_log_prob(u, mean, log_std) - self._log_scale, c.alpha)
+            y = sac_target(reward, discount, self.q1_target(next_in).squeeze(1), self.q2_target(next_in).squeeze(1),
+                           tanh_gaussian_log_prob(u, mean, log_std) - self._log_scale, c.alpha)
         x_a = torch.cat([obs, action], 1)
         critic_loss = F.mse_loss(self.q1(x_a).squeeze(1), y) + F.mse_loss(self.q2(x_a).squeeze(1), y)
         self.critic_optimizer.zero_grad(set_to_none=True)

@@ -30,7 +30,8 @@ def check_tanh_log_prob(log_prob, cases: int = 50, seed=None) -> None:
     """
     from ..agents.sac import tanh_gaussian_log_prob
     edge = [{"u": torch.zeros(1, 1), "mean": torch.zeros(1, 1), "log_std": torch.zeros(1, 1)},
-            {"u": torch.tensor([[0.5, -1.0]]), "mean": torch.tensor([[0.0, 0.3]]), "log_std": torch.tensor([[-1.0, 0.5]])},
+            {"u": torch.tensor([[0.5, -1.0]]), "mean": torch.tensor([[0.0, 0.3]]),
+             "log_std": torch.tensor([[-1.0, 0.5]])},
             {"u": torch.tensor([[12.0]]), "mean": torch.tensor([[11.0]]), "log_std": torch.tensor([[0.0]])}]
     compare(lambda u, mean, log_std: log_prob(u, mean, log_std),
             lambda u, mean, log_std: tanh_gaussian_log_prob(u, mean, log_std), _log_prob_cases, edge_cases=edge,

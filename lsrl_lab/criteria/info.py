@@ -113,7 +113,8 @@ class Info(Criterion):
         require(is_count(self.bucket), f"bucket must be a positive integer number of timesteps, got {self.bucket!r}")
         require(self.statistic in STATISTICS,
                 f"statistic must be one of {', '.join(STATISTICS)}, got {self.statistic!r}")
-        require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be an integer from 1 to 63, got {self.hash_dim!r}")
+        require(is_count(self.hash_dim) and self.hash_dim <= 63,
+                f"hash_dim must be an integer from 1 to 63, got {self.hash_dim!r}")
         require(self.form == "text" or not self.new_bucket_switch,
                 f"new_bucket_switch belongs to form='text' (form {self.form!r} flags a bucket with no "
                 f"reference anyway)")

@@ -45,7 +45,8 @@ class Visitation(Criterion):
     without counting then); False counts every visit. Needs hold=True."""
 
     def __post_init__(self):
-        require(is_count(self.hash_dim) and self.hash_dim <= 63, f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
+        require(is_count(self.hash_dim) and self.hash_dim <= 63,
+                f"hash_dim must be between 1 and 63 bits, got {self.hash_dim}")
         require(is_count(self.eta, 2), f"eta must be an integer >= 2, got {self.eta}")
         require(self.hold or not self.pause_pending,
                 "pause_pending=True pauses counting while a held trigger waits, so it needs hold=True")

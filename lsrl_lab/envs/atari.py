@@ -171,7 +171,8 @@ def make_atari(game: str, evaluation: bool = False) -> gymnasium.Env:
         repeat_action_probability=0.0,
         full_action_space=False,
         max_num_frames_per_episode=MAX_FRAMES_PER_EPISODE,
-        obs_type="grayscale",  # AtariPreprocessing reads the ALE screen itself; this only makes the skipped frames cheap
+        # AtariPreprocessing reads the ALE screen itself; grayscale only makes the skipped frames cheap
+        obs_type="grayscale",
         disable_env_checker=True,
     ).unwrapped  # drop OrderEnforcing; v5 registers no TimeLimit
     env = gymnasium.wrappers.AtariPreprocessing(
