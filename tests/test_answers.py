@@ -152,7 +152,8 @@ def test_every_lesson_question_has_its_answer(lesson):
 def test_answers_are_instructors_only():
     assert ANSWERS.is_file()
     assert "docs/answers.md" in course.INSTRUCTORS_ONLY
-    conf = (ROOT / "site" / "conf.py").read_text(encoding="utf-8")
-    line = next(line for line in conf.splitlines() if line.startswith("exclude_patterns"))
-    assert "docs/answers.md" in ast.literal_eval(line.split("=", 1)[1].strip())
+    conf = ast.parse((ROOT / "site" / "conf.py").read_text(encoding="utf-8"))
+    excluded = next(node.value for node in conf.body if isinstance(node, ast.Assign)
+                    and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["exclude_patterns"])
+    assert "docs/answers.md" in ast.literal_eval(excluded)
     assert "answers.md" in (ROOT / "docs" / "instructors.md").read_text(encoding="utf-8")
