@@ -26,6 +26,7 @@ from common import (
     act_seconds,
     env_seconds_per_step,
     filled_agent,
+    hardware_line,
     hours,
     loop_sps,
     machine_line,
@@ -87,6 +88,7 @@ def main():
         print(f"update alone (batch 32, sampling included), {name}: {u * 1e3:.1f} ms "
               f"({upd_s / u:.2f}x the default)")
     print(thread_gain(agent, 20, args.repeats))
+    print(hardware_line(agent, upd_s))
     states = agent.recent_states(512, 10_000, np.random.default_rng(0))
     checks = {"policy check (2 full passes over 512 states)": lambda: policy_difference(agent, states),
               "feature check (2 encoder passes over 512 states)": lambda: feature_similarity(agent, states)}

@@ -18,20 +18,13 @@ import argparse
 
 import numpy as np
 import torch
-from common import filled_agent
-from torch.utils.flop_counter import FlopCounterMode
+from common import filled_agent, flops
 
 import lsrl_lab
 from lsrl_lab.interface import POLICY_LAYER
 
 ENVS = {"gymic": "gymic", "atari": "atari:Pong", "mujoco": "mujoco:HalfCheetah"}
 RESET_EVERY = {"gymic": 9.0}   # env steps between episode ends, where Feature's reset-check runs often
-
-
-def flops(fn) -> int:
-    with FlopCounterMode(display=False) as counter:
-        fn()
-    return counter.get_total_flops()
 
 
 def main():

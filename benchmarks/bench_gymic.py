@@ -20,6 +20,7 @@ from common import (
     act_seconds,
     env_seconds_per_step,
     filled_agent,
+    hardware_line,
     machine_line,
     median_of,
     report_loop_and_criteria,
@@ -61,6 +62,7 @@ def main():
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 500))
     print(f"acting (deployed net, batch 1): {act_s * 1e6:.0f} us/step")
     print(thread_gain(agent, 500, args.repeats))
+    print(hardware_line(agent, upd_s))
     criteria = [c for c in args.criteria.split(",") if c]
     figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,
                                        criteria=["none", *criteria])

@@ -20,6 +20,7 @@ from common import (
     act_seconds,
     env_seconds_per_step,
     filled_agent,
+    hardware_line,
     hours,
     machine_line,
     median_of,
@@ -57,6 +58,7 @@ def main():
     upd_s = median_of(args.repeats, lambda: update_seconds(agent, 100))
     print(f"acting alone (deployed actor, a sample, batch 1): {act_s * 1e6:.0f} us/step")
     print(f"update alone (critics + actor + Polyak, batch 128, sampling included): {upd_s * 1e3:.2f} ms")
+    print(hardware_line(agent, upd_s))
     print(thread_gain(agent, 100, args.repeats))
     criteria = [c for c in args.criteria.split(",") if c]
     figures = report_loop_and_criteria(make, args.steps, args.repeats, env_s, act_s, upd_s, args.learning_starts,

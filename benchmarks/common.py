@@ -27,7 +27,7 @@ from lsrl_lab.runs import build_agent  # noqa: E402
 
 CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 threadpool_limits(1, user_api="blas")  # as train() does: numpy's BLAS on one thread, like torch
-keep_host_memory()  # as loop.run() does, so that the parts timed alone run as they do in the loop
+keep_host_memory()  # as train() does (Execution.process_settings), so the parts timed alone run as in the loop
 
 
 def machine_line(repeats: int) -> str:
@@ -92,6 +92,47 @@ def update_seconds(agent, n: int, threads: int | None = None) -> float:
     seconds = (time.perf_counter() - t) / n
     torch.set_num_threads(before)
     return seconds
+
+
+def flops(fn) -> int:
+    """Floating-point operations of one call of fn, counted by torch (forward and backward passes)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    with FlopCounterMode(display=False) as counter:
+        fn()
+    return counter.get_total_flops()
+
+
+def update_flops(agent) -> int:
+    """FLOPs of one gradient update of `agent` (sampling aside)."""
+    beta = (0.5,) if agent.action_kind == "discrete" else ()
+    batch = agent.replay.sample(agent.config.minibatch_size, *beta)
+    return flops(lambda: agent.learn(batch))
+
+
+def fp32_peak(n: int = 2048, repeats: int = 5) -> float:
+    """This machine's practical fp32 peak, in FLOP/s: the median of `repeats` single-thread n x n torch.mm."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    torch.mm(a, b)  # warm-up
+
+    def one() -> float:
+        t = time.perf_counter()
+        torch.mm(a, b)
+        return time.perf_counter() - t
+    seconds = median_of(repeats, one)
+    torch.set_num_threads(before)
+    return 2 * n**3 / seconds
+
+
+def hardware_line(agent, upd_s: float) -> str:
+    """How far the update is from the hardware: its achieved GFLOP/s against this machine's fp32 peak."""
+    work, peak = update_flops(agent), fp32_peak()
+    achieved = work / upd_s
+    return (f"update: {work / 1e6:,.1f} MFLOP in {upd_s * 1e3:.2f} ms (sampling included) = "
+            f"{achieved / 1e9:.1f} GFLOP/s, {achieved / peak:.1%} of this machine's practical fp32 peak "
+            f"({peak / 1e9:.1f} GFLOP/s, a single-thread 2048 x 2048 torch.mm)")
 
 
 def thread_gain(agent, n: int, repeats: int) -> str:
