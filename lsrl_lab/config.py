@@ -12,7 +12,7 @@ from the paper's tables (`Domain.task_overrides`), then the caller's overrides. 
 any layer by its flat name (n, sigma_p, sigma_f, batch_size, recent, check, check_every, force_interval,
 hash_dim, eta, lam, bucket, statistic; the budget total_steps, the warm-up learning_starts); an unknown
 name is an error that lists the valid ones. How a run is executed (progress bar, threads) is not part
-of a config: those are arguments of `train`.
+of a config: they are an `Execution` (execution.py), given to `train` and `compare`.
 Taught in notebooks/02_gymic, 03_atari and 04_mujoco.
 """
 
