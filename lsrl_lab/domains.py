@@ -129,8 +129,10 @@ def canonical_env(name: str) -> str:
         raise LsrlError(f"env must be a name like 'gymic', 'atari:Pong' or 'mujoco:Hopper', got {name!r}")
     prefix, colon, task = name.strip().partition(":")
     domain = get(prefix.lower()) if prefix.lower() in names() else None
-    if domain is not None and bool(task) == bool(domain.tasks) and (task or not colon):
+    if domain is not None and domain.tasks and task:  # "atari:pong"
         return domain.env(task)
+    if domain is not None and not domain.tasks and not colon:  # "GYMIC"
+        return domain.name
     hint = ""
     for other in map(get, names()):  # a bare game or task name: say which prefix it needs
         if other.tasks:
