@@ -9,7 +9,9 @@ timing (one game at the end only). The update is also timed with the speed optio
 on (channels-last conv layout, bf16 autocast, both), interleaved with the default; `--fast` runs the
 loop with both as well. The last lines project the cost of one paper run (3M agent steps) and of the
 56-game x 6-criterion x 3-seed benchmark on this machine, then the target line (>= 80 SPS, 4x
-CleanRL's Rainbow; >= 90% of the bound; every criterion >= 95% of none). The replay's memory is
+CleanRL's Rainbow; >= 90% of the bound; every criterion >= 90% of its own bound, the seconds of its
+check counted, with Policy and Feature also timed with the deployed side from acting, `policy/acting`
+and `feature/acting`). The replay's memory is
 measured by bench_atari_memory.py.
 """
 

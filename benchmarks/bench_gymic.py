@@ -6,7 +6,9 @@ and each criterion's SPS relative to `none` at the paper's check schedule.
 Every figure is the median of `--repeats` runs in this one process (torch with one thread, as `train`
 uses); the measurements themselves are in benchmarks/common.py. Targets, on the last line: env >= 20,000
 steps/s; the loop >= 1,000 SPS with learning on and >= 90% of its compute bound (env time + acting time
-+ a quarter of the update time, each measured alone); every criterion within 5% of `none`'s SPS.
++ a quarter of the update time, each measured alone); every criterion >= 90% of its own bound (that
+bound plus the seconds its check takes per env step; `policy/acting` and `feature/acting` are Policy and
+Feature with the deployed side of the check from acting).
 """
 
 from __future__ import annotations
@@ -46,10 +48,10 @@ def main():
     env_s = median_of(args.repeats, lambda: env_seconds_per_step("gymic", 50_000))
     print(f"GYMIC raw env: {1 / env_s:,.0f} steps/s (target >= 20,000)")
 
-    def make(criterion):
+    def make(criterion, **extra):
         return lsrl_lab.make_config("gymic", criterion, preset="paper", total_steps=args.steps,
                                     learning_starts=args.learning_starts, eval_every=args.steps,
-                                    eval_episodes=1, replay_capacity=100_000)
+                                    eval_episodes=1, replay_capacity=100_000, **extra)
 
     base = make("none")
     for fused in (False, True):

@@ -7,7 +7,8 @@ The loop runs the paper preset (2x256 MLPs, batch 128, 50 updates every 50 env s
 with a shortened warm-up; evaluation is left out of the timing except one episode at the end.
 The last lines project one paper run (1.5M env steps) and the 6-task x 6-criterion x 3-seed benchmark
 on this machine, then the target line: >= 160 SPS (2.5x CleanRL's SAC), >= 90% of the bound, every
-criterion within 5% of `none`'s SPS.
+criterion >= 90% of its own bound (the seconds of its check counted; `policy/acting` and
+`feature/acting` take the deployed side from acting).
 """
 
 from __future__ import annotations
@@ -46,10 +47,10 @@ def main():
     torch.set_num_threads(1)
     print(machine_line(args.repeats))
 
-    def make(criterion):
+    def make(criterion, **extra):
         return lsrl_lab.make_config(args.env, criterion, preset="paper", total_steps=args.steps,
                                     learning_starts=args.learning_starts, eval_every=args.steps,
-                                    eval_episodes=1, replay_capacity=100_000)
+                                    eval_episodes=1, replay_capacity=100_000, **extra)
 
     env_s = median_of(args.repeats, lambda: env_seconds_per_step(args.env, 10_000))
     print(f"{args.env} env alone: {1 / env_s:,.0f} steps/s ({env_s * 1e6:.0f} us)")

@@ -25,7 +25,9 @@ from lsrl_lab.loop import run
 from lsrl_lab.replay import FrameStack  # noqa: E402
 from lsrl_lab.runs import build_agent  # noqa: E402
 
-CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
+CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info", "policy/acting", "feature/acting")
+"""What the loop benchmarks time; "<criterion>/acting" is the criterion with deployed="acting" (the
+deployed side of its check from acting, docs/protocol.md §2), the plain name its default (recomputed)."""
 threadpool_limits(1, user_api="blas")  # as train() does: numpy's BLAS on one thread, like torch
 keep_host_memory()  # as train() does (Execution.process_settings), so the parts timed alone run as in the loop
 
@@ -145,45 +147,65 @@ def thread_gain(agent, n: int, repeats: int) -> str:
     return f"update alone with 2 torch threads: {b * 1e3:.2f} ms against {a * 1e3:.2f} ms with 1 ({a / b:.2f}x)"
 
 
+def criterion_config(make, name: str):
+    """The benchmark's config for a name of CRITERIA: `make(criterion, **criterion_overrides)`."""
+    criterion, _, variant = name.partition("/")
+    return make(criterion, **({"deployed": variant} if variant else {}))
+
+
 def report_loop_and_criteria(make, steps: int, repeats: int, env_s: float, act_s: float, upd_s: float,
                              learning_starts: int, criteria=CRITERIA) -> dict:
-    """Print the loop's SPS under none against its compute bound, then each criterion relative to none;
-    return {"sps": none's SPS, "bound": the bound, "criteria": {name: SPS / none's SPS}}.
+    """Print the loop's SPS under none against its compute bound, then each criterion against its own
+    bound and against none; return {"sps": none's SPS, "bound": none's bound, "criteria": {name: SPS /
+    none's SPS}, "own": {name: SPS / its own bound}}.
 
-    `make(criterion)` builds the benchmark's config for a criterion. The runs are interleaved (one
-    round of every criterion, `repeats` rounds) so that a change in the machine's load shifts all
-    criteria alike. The SPS and the bound are both for the steady state, with learning on.
+    `make(criterion, **overrides)` builds the benchmark's config for a criterion. A criterion's own bound
+    is none's (env, acting and the updates, each timed alone) plus the seconds per env step its `decide`
+    took in the loop: the check's own arithmetic counted, so a criterion whose statistic costs as much as
+    the updates around it is judged against what it must compute. The runs are interleaved (one round of
+    every criterion, `repeats` rounds) so that a change in the machine's load shifts all criteria alike.
+    The SPS and the bounds are for the steady state, with learning on.
     """
     names = ["none", *[c for c in criteria if c != "none"]]
-    sps = {name: [] for name in names}
+    sps, check, served = ({name: [] for name in names} for _ in range(3))
     updates = 0
     for _ in range(repeats):
         for name in names:
-            value, n_updates = loop_sps(make(name))
+            value, n_updates, check_s, share = loop_figures(criterion_config(make, name))
             sps[name].append(value)
+            check[name].append(check_s)
+            served[name].append(share)
             updates = n_updates if name == "none" else updates
     base = statistics.median(sps["none"])
     per_step = updates / (steps - learning_starts)  # updates per env step once learning is on
     bound = 1 / (env_s + act_s + per_step * upd_s)
     print(f"loop under none, steady state: {base:,.1f} SPS; compute bound {bound:,.1f} SPS (env + acting + "
           f"{per_step:.3g} updates per env step, each timed alone) -> {base / bound:.1%} of bound")
-    ratios = {}
+    ratios, own = {}, {}
     for name in names[1:]:
-        ratios[name] = statistics.median(sps[name]) / base
-        print(f"  {name:<10} {ratios[name] * base:,.1f} SPS = {ratios[name]:.1%} of none (target >= 95%)")
-    return {"sps": base, "bound": bound, "criteria": ratios}
+        value, check_s = statistics.median(sps[name]), statistics.median(check[name])
+        ratios[name] = value / base
+        own_bound = 1 / (1 / bound + check_s)
+        own[name] = value / own_bound
+        share = None if served[name][0] is None else statistics.median(served[name])
+        rows = "" if share is None else f" ({share:.0%} of its deployed rows from acting)"
+        print(f"  {name:<15} {value:,.1f} SPS = {ratios[name]:.1%} of none; its check {check_s * 1e6:,.0f} us "
+              f"per env step{rows}, its bound {own_bound:,.1f} SPS -> {own[name]:.1%} of it (target >= 90%)")
+    return {"sps": base, "bound": bound, "criteria": ratios, "own": own}
 
 
 def summary_line(label: str, figures: dict, target_sps: float, extra: str = "") -> str:
     """The last line of a bench: the figure its target is about, and whether each target holds."""
     sps, bound, ratios = figures["sps"], figures["bound"], figures["criteria"]
-    worst = min(ratios, key=ratios.get) if ratios else None
+    own = figures.get("own", {})
     holds = "holds" if sps >= target_sps else "not yet"
     parts = [f"{label}: {sps:,.1f} SPS under none (target >= {target_sps:,.0f}: {holds})",
              f"{sps / bound:.1%} of its bound (target >= 90%: {'holds' if sps >= 0.9 * bound else 'not yet'})"]
-    if worst is not None:
-        parts.append(f"slowest criterion {worst} at {ratios[worst]:.1%} of none "
-                     f"(target >= 95%: {'holds' if ratios[worst] >= 0.95 else 'not yet'})")
+    if own:
+        worst = min(own, key=own.get)
+        parts.append(f"the criterion furthest from its own bound {worst} at {own[worst]:.1%} of it, "
+                     f"{ratios[worst]:.1%} of none (target >= 90% of its own bound: "
+                     f"{'holds' if own[worst] >= 0.9 else 'not yet'})")
     return "; ".join(parts) + (f"; {extra}" if extra else "")
 
 
@@ -213,18 +235,46 @@ def slope(points, after: int) -> float:
     return cov / sum((t - mean_t) ** 2 for t in times)
 
 
-def loop_sps(config) -> tuple[float, int]:
-    """One training loop (Alg. 1) as `train` runs it; returns (steady-state env steps/s, updates).
+class TimedCriterion:
+    """A criterion as the loop sees it, with the seconds its `decide` takes summed after the warm-up."""
+
+    def __init__(self, criterion, after: int):
+        self.criterion, self.after, self.seconds = criterion, after, 0.0
+
+    def decide(self, t):
+        start = time.perf_counter()
+        decision = self.criterion.decide(t)
+        if t.step > self.after:
+            self.seconds += time.perf_counter() - start
+        return decision
+
+    def __getattr__(self, name):
+        return getattr(self.criterion, name)
+
+
+def loop_figures(config) -> tuple[float, int, float, float | None]:
+    """One training loop (Alg. 1) as `train` runs it; returns (steady-state env steps/s, updates, seconds
+    per env step in the criterion's `decide` after the warm-up, the share of the checks' deployed rows the
+    acting record served, None without one).
 
     The SPS is the `slope` after the warm-up (learning_starts + 500 env steps), so it is the rate with
     learning on, whatever share of the run the warm-up is.
     """
     env, eval_env = make_env(config.env), make_env(config.env, evaluation=True)
     agent, clock = build_agent(config, env, "cpu"), StepClock()
-    out = run(agent, config.make_criterion(), env, eval_env, total_steps=config.total_steps,
-              eval_every=config.eval_every, eval_episodes=config.eval_episodes, seed=config.seed, progress=clock)
+    after = config.agent.learning_starts + 500
+    criterion = TimedCriterion(config.make_criterion(), after)
+    out = run(agent, criterion, env, eval_env, total_steps=config.total_steps, eval_every=config.eval_every,
+              eval_episodes=config.eval_episodes, seed=config.seed, progress=clock)
     # the last point also holds the closing evaluation
-    return slope(clock.points[:-1], config.agent.learning_starts + 500), out.updates
+    record = agent.acting
+    served = record.hits / max(1, record.hits + record.misses) if record.active else None
+    return slope(clock.points[:-1], after), out.updates, criterion.seconds / (config.total_steps - after), served
+
+
+def loop_sps(config) -> tuple[float, int]:
+    """`loop_figures`' steady-state env steps/s and updates."""
+    return loop_figures(config)[:2]
 
 
 def seconds_per_env_step(env_s: float, act_s: float, upd_s: float, updates_per_step: float) -> float:

@@ -41,8 +41,9 @@ SET_NAMES = {
                            "log_prob",
     "criterion none": "probe_every probe_batch probe_recent",
     "criterion fix": "n",
-    "criterion policy": "batch_size recent check check_every force_interval draw sigma_p",
-    "criterion feature": "batch_size recent check check_every force_interval draw sigma_f layer min_checks",
+    "criterion policy": "batch_size recent check check_every force_interval draw deployed sigma_p",
+    "criterion feature": "batch_size recent check check_every force_interval draw deployed sigma_f layer "
+                         "min_checks",
     "criterion visitation": "hash_dim eta warmup_counts hold pause_pending",
     "criterion info": "form lam bucket statistic hash_dim signed new_bucket_switch joint",
 }
@@ -112,7 +113,10 @@ def _parser() -> argparse.ArgumentParser:
     device = _Parser(add_help=False)
     device.add_argument("--device", default="auto", help="where the networks train: auto (a CUDA GPU when there "
                         "is one, else the CPU), cpu, cuda or cuda:N (default: auto)")
-    scale = _Parser(add_help=False, parents=[device])
+    threads = _Parser(add_help=False)
+    threads.add_argument("--threads", type=int, default=1, help="torch threads per run: a speed option, the runs "
+                         "are the same at 1 and 2 (default: 1; keep jobs x threads <= cores)")
+    scale = _Parser(add_help=False, parents=[device, threads])
     scale.add_argument("--executor", default="local", choices=["local", "ray"],
                        help="local: a process pool on this machine (default); ray: one Ray task per run, with "
                             "retries from checkpoints (needs the cluster extra)")
@@ -120,8 +124,6 @@ def _parser() -> argparse.ArgumentParser:
                        "runs on this machine); default: a local Ray started for this command")
     scale.add_argument("--gpus-per-run", type=float, default=None, help="Ray: GPUs each run holds, a fraction "
                        "shares one (default: 1 with --device cuda, else 0)")
-    scale.add_argument("--threads", type=int, default=1, help="torch threads per run: a speed option, the runs "
-                       "are the same at 1 and 2 (default: 1; keep jobs x threads <= cores)")
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
     presets = ("quick: minutes to an hour on a laptop; smoke: seconds; learn (atari): a Pong run that learns, "
@@ -132,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
         "lsrl-lab run --env atari:Pong --criterion feature --preset smoke",
         "lsrl-lab run --env mujoco:Hopper --criterion info --set form=text total_steps=50000",
         "lsrl-lab run --env gymic --criterion fix --preset paper        # prints its time on this machine first"],
-        with_set=True, parents=[common, device])
+        with_set=True, parents=[common, device, threads])
     r.add_argument("--criterion", required=True, help=f"one of {', '.join(CRITERIA)}")
     r.add_argument("--preset", default="quick", choices=PRESETS, help=f"{presets} (default: quick); paper "
                    f"first times a smoke run and prints its estimate for this machine")
@@ -262,7 +264,7 @@ def cmd_run(args) -> int:
               f"(evaluations add to it); Ctrl-C stops it and --resume continues it; --preset quick is the short "
               f"budget", flush=True)
     result = train(cfg, run_dir, resume=args.resume, overwrite=args.overwrite, keep_checkpoint=args.keep_checkpoint,
-                   device=args.device, tensorboard=args.tensorboard)
+                   device=args.device, tensorboard=args.tensorboard, threads=args.threads)
     s = result.summary()
     print(f"{cfg.env}/{cfg.criterion} seed {cfg.seed}: switching cost {s['switching_cost']}, "
           f"final reward {s['final_reward']:.2f}, {s['sps']} env steps/s")

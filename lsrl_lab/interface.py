@@ -10,6 +10,7 @@ See docs/protocol.md §1-§3.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -27,6 +28,15 @@ POLICY_LAYER = "policy"
 """The policy's raw output: expected Q per action (discrete), or [mean; log_std] of the pre-tanh Gaussian."""
 
 LAYERS = (*FEATURE_LAYERS, POLICY_LAYER)
+
+
+@dataclass(frozen=True)
+class Draw:
+    """States drawn from the replay together with the replay slots they came from: what `outputs` needs
+    to answer the deployed side from what the deployed network computed when it acted on them."""
+
+    states: torch.Tensor
+    slots: np.ndarray
 
 
 @runtime_checkable
@@ -48,6 +58,12 @@ class CriterionView(Protocol):
 
     def action_vector(self, action) -> np.ndarray:
         """The action as a float vector of length action_dim (psi = [phi(x), a]; the [x; a] hash)."""
+
+    # Optional, read with `acting_record`: a view that can keep what its deployed network computed when it
+    # acted (agents/acting.py) has remember_acting(layer, window) -> None (called at bind, before the run)
+    # and recent_draw(batch_size, recent, rng) -> Draw (the very states recent_states would draw, with
+    # their slots); its outputs("deployed", draw, layer) then serves the rows it holds. A view without
+    # them is asked with plain tensors: the criterion recomputes the deployed side.
 
 
 @runtime_checkable
@@ -77,6 +93,11 @@ class Agent(CriterionView, Protocol):
     # Optional, read with `agent_losses`: losses() -> dict[str, float], the latest update's losses by name,
     # the same names from the start (nan before the first update), under CleanRL's scalar names where they
     # exist. The run's metrics file (live.py) records them; an agent without it records none.
+
+
+def acting_record(view) -> bool:
+    """Whether the view can keep its deployed network's outputs from acting (the optional methods above)."""
+    return callable(getattr(view, "remember_acting", None)) and callable(getattr(view, "recent_draw", None))
 
 
 def agent_losses(agent) -> dict[str, float]:

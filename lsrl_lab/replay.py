@@ -271,6 +271,10 @@ class ReplayRing:
 
     def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> np.ndarray:
         """`batch_size` states drawn uniformly from the most recent `recent` transitions (Sec. 4.3)."""
+        return self.stacked(self.recent_slots(batch_size, recent, rng))
+
+    def recent_slots(self, batch_size: int, recent: int, rng: np.random.Generator) -> np.ndarray:
+        """The ring positions of `recent_states` (the same draws from rng)."""
         if self.size == 0:
             raise ValueError("the replay is empty")
         # Once the ring has wrapped, its oldest stack-1 entries lost the frames of their history; one
@@ -279,8 +283,7 @@ class ReplayRing:
         window = min(recent, usable)
         idx = (self.pos - 1 - rng.integers(0, window, size=batch_size)) % self.capacity
         # A marker holds a final state, not a transition: use the transition just before it.
-        idx = np.where(self.is_marker[idx], (idx - 1) % self.capacity, idx)
-        return self.stacked(idx)
+        return np.where(self.is_marker[idx], (idx - 1) % self.capacity, idx)
 
 
 class UniformReplay(ReplayRing):

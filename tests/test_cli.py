@@ -32,6 +32,20 @@ def test_run_writes_a_complete_run_folder(tmp_path, capsys):
     assert "switching cost 4" in capsys.readouterr().out
 
 
+def test_run_passes_threads_to_the_training(tmp_path, monkeypatch):
+    import lsrl_lab.runs
+    seen = {}
+
+    def train(cfg, run_dir, **options):
+        seen.update(options)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(lsrl_lab.runs, "train", train)
+    with pytest.raises(SystemExit):
+        main(["run", "--criterion", "none", "--preset", "smoke", "--out", str(tmp_path), "--threads", "2"])
+    assert seen["threads"] == 2
+
+
 def test_compare_prints_the_rsi_table_and_saves_the_figure(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "--criteria", "none,fix", "--preset", "smoke", "--jobs", "1", "--out", str(out),

@@ -123,7 +123,17 @@ class DuelingC51(nn.Module):
 
     def forward(self, x: torch.Tensor, log: bool = False) -> torch.Tensor:
         """(B, actions, atoms) probabilities (or log-probabilities with log=True)."""
-        hv, ha = self._streams(self.encoder(x))
+        return self._head(*self._streams(self.encoder(x)), log)
+
+    def with_features(self, x: torch.Tensor, layers) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """`forward(x)` and, from the same pass, `features(x, layer)` for each of `layers` that is a feature
+        layer (agents/acting.py keeps them when the deployed network acts)."""
+        f = self.encoder(x)
+        hv, ha = self._streams(f)
+        features = {"encoder": f, "hidden": torch.cat((hv, ha), dim=1)} if "hidden" in layers else {"encoder": f}
+        return self._head(hv, ha), {k: v for k, v in features.items() if k in layers}
+
+    def _head(self, hv: torch.Tensor, ha: torch.Tensor, log: bool = False) -> torch.Tensor:
         v = F.linear(hv, self.value.weight, self.value.bias).float().unsqueeze(1)  # .float(): bf16 autocast
         a = F.linear(ha, self.advantage.weight, self.advantage.bias).float()        # outputs; no-op in fp32
         a = a.view(-1, self.num_actions, self.atoms)

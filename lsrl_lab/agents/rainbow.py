@@ -22,8 +22,9 @@ from ..hashing import CountTable, SimHash
 from ..interface import POLICY_LAYER
 from ..replay import PrioritizedReplay
 from . import AgentSpec, register
+from .acting import ActingRecord, RemembersActing
 from .adam import make_adam
-from .networks import ENCODERS, PRECISIONS, DuelingC51, autocast, make_encoder, pick_network
+from .networks import ENCODERS, PRECISIONS, DuelingC51, autocast, make_encoder
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,7 @@ def project_distribution(next_probs: torch.Tensor, returns: torch.Tensor, discou
     return target.view(len(b), atoms)
 
 
-class RainbowAgent:
+class RainbowAgent(RemembersActing):
     """Online, target and deployed dueling-C51 networks, the replay and the count bonus.
 
     Only `deployed` acts (Alg. 1); `online` learns; `deploy()` copies online into deployed.
@@ -178,6 +179,7 @@ class RainbowAgent:
             config.replay_capacity, frame_shape, frame_dtype, stack=config.stack,
             multi_step=config.multi_step, gamma=config.gamma,
             priority_exponent=config.priority_exponent, seed=int(rng.integers(2**31)))
+        self.acting = ActingRecord(config.replay_capacity, self.device)
         self.bonus_hash = SimHash(self.obs_dim, config.bonus_hash_dim, rng)
         self.bonus_counts = CountTable()
         self.updates = 0
@@ -192,8 +194,13 @@ class RainbowAgent:
     def act(self, obs: np.ndarray, deterministic: bool = False) -> int:
         """Greedy action of the deployed policy on expected Q (no noise, no epsilon: always deterministic)."""
         with torch.inference_mode():
-            probs = self.deployed(to_device(obs, self.device).unsqueeze(0))
-            return int((probs[0] * self.support).sum(-1).argmax())
+            x = to_device(obs, self.device).unsqueeze(0)
+            if deterministic or not self.acting.active:
+                return int((self.deployed(x)[0] * self.support).sum(-1).argmax())
+            probs, features = self.deployed.with_features(x, self.acting.layers)
+            q = (probs[0] * self.support).sum(-1)
+            self.acting.stash({**features, POLICY_LAYER: q})  # for the criteria (agents/acting.py)
+            return int(q.argmax())
 
     # --- learning ----------------------------------------------------------------------------
     def observe(self, obs: np.ndarray, action, reward: float, next_frame: np.ndarray, h: int,
@@ -202,9 +209,11 @@ class RainbowAgent:
         c = self.config
         n = self.bonus_counts.visit(self.bonus_hash.key(obs))
         r = min(max(reward + c.bonus / np.sqrt(n), -c.reward_clip), c.reward_clip)
+        slot = self.replay.pos
         self.replay.add(obs[-1], action, r, h)
         if terminated or truncated:
             self.replay.end_episode(next_frame, terminated)
+        self.acting.observed(slot, terminated or truncated)
 
     def update(self, step: int) -> bool:
         """One gradient step every `replay_period` env steps after warm-up; returns whether it learned."""
@@ -254,6 +263,7 @@ class RainbowAgent:
         """theta_dep <- theta_onl (Alg. 1, line 7): an in-place parameter copy."""
         with torch.no_grad():  # one fused copy of all tensors: None deploys after every update
             torch._foreach_copy_(self._deployed_params, self._online_params)
+        self.acting.deployed_changed()
 
     # --- checkpoints (docs/checkpoints.md) --------------------------------------------------------
     def state_dict(self) -> dict:
@@ -261,7 +271,7 @@ class RainbowAgent:
         return {"online": self.online.state_dict(), "deployed": self.deployed.state_dict(),
                 "target": self.target.state_dict(), "optimizer": self.optimizer.state_dict(),
                 "replay": self.replay.state_dict(), "bonus_counts": self.bonus_counts.state_dict(),
-                "updates": self.updates, "last_loss": self.last_loss}
+                "updates": self.updates, "last_loss": self.last_loss, "acting": self.acting.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         for name in ("online", "deployed", "target", "optimizer"):
@@ -269,14 +279,14 @@ class RainbowAgent:
         self.replay.load_state_dict(state["replay"])
         self.bonus_counts.load_state_dict(state["bonus_counts"])
         self.updates, self.last_loss = int(state["updates"]), float(state["last_loss"])
+        self.acting.load_state_dict(state.get("acting", {}))
 
     # --- what the criteria read (Alg. 2; interface.CriterionView) -----------------------------------
-    def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
-        return to_device(self.replay.recent_states(batch_size, recent, rng), self.device)
+    def _states(self, states: np.ndarray) -> torch.Tensor:
+        return to_device(states, self.device)
 
-    def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
+    def _outputs(self, net: nn.Module, states: torch.Tensor, layer: str) -> torch.Tensor:
         """Expected Q per action (layer "policy"), or the features f(x) at "encoder" / "hidden"."""
-        net = pick_network(self, network)
         with torch.inference_mode():
             if layer == POLICY_LAYER:
                 return (net(states) * self.support).sum(-1)

@@ -41,8 +41,9 @@ from ..errors import is_count, require
 from ..interface import FEATURE_LAYERS, POLICY_LAYER
 from ..replay import Batch, UniformReplay
 from . import AgentSpec, register
+from .acting import ActingRecord, RemembersActing
 from .adam import make_adam
-from .networks import MLPEncoder, mlp, pick_network
+from .networks import MLPEncoder, mlp
 
 LOG2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -202,7 +203,7 @@ def q_network(input_dim: int, hidden: int, layers: int) -> nn.Sequential:
     return mlp(input_dim, hidden, layers, output_dim=1)
 
 
-class SACAgent:
+class SACAgent(RemembersActing):
     """Online and deployed actors, twin critics with their Polyak targets, and a uniform replay.
 
     Only `deployed` acts (Alg. 1); `online` and the critics learn; `deploy()` copies online into deployed.
@@ -268,6 +269,7 @@ class SACAgent:
         self.replay = UniformReplay(
             config.replay_capacity, tuple(obs_shape), np.float32, stack=config.stack, multi_step=1,
             gamma=config.gamma, action_shape=(act_dim,), action_dtype=np.float32, seed=int(rng.integers(2**31)))
+        self.acting = ActingRecord(config.replay_capacity, self.device)
         self.updates = 0
         self.env_steps = 0
         self.last_losses: dict = {}
@@ -302,6 +304,8 @@ class SACAgent:
             if not deterministic:
                 noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
                 log_std = log_std.clamp(self.config.log_std_min, self.config.log_std_max)
+                if self.acting.active:  # the deployed actor's outputs, for the criteria (agents/acting.py)
+                    self.acting.stash({"policy": torch.cat((mean, log_std), dim=-1), "encoder": x, "hidden": x})
                 mean = torch.addcmul(mean, log_std.exp(), noise)
             return self._to_env(torch.tanh(mean[0])).cpu().numpy()
 
@@ -309,9 +313,11 @@ class SACAgent:
     def observe(self, obs: np.ndarray, action, reward: float, next_frame: np.ndarray, h: int,
                 terminated: bool, truncated: bool) -> None:
         """Store x_k (its newest frame), a_k (env units) and r_k; close the episode in the replay at its end."""
+        slot = self.replay.pos
         self.replay.add(obs[-1], action, reward, h)
         if terminated or truncated:
             self.replay.end_episode(next_frame, terminated)
+        self.acting.observed(slot, terminated or truncated)
         self.env_steps += 1
 
     def update(self, step: int) -> bool:
@@ -388,6 +394,7 @@ class SACAgent:
         """theta_dep <- theta_onl for the actor (Alg. 1, line 7): an in-place parameter copy."""
         with torch.no_grad():
             torch._foreach_copy_(self._deployed_params, self._online_params)
+        self.acting.deployed_changed()
 
     # --- checkpoints (docs/checkpoints.md) ----------------------------------------------------------
     _MODULES = ("online", "deployed", "q1", "q2", "q1_target", "q2_target", "actor_optimizer", "critic_optimizer")
@@ -396,7 +403,8 @@ class SACAgent:
         """The actors, critics, targets, both optimizers, the replay and both random generators."""
         return {**{name: getattr(self, name).state_dict() for name in self._MODULES},
                 "replay": self.replay.state_dict(), "rng": self.rng.bit_generator.state,
-                "generator": self.generator.get_state(), "updates": self.updates, "env_steps": self.env_steps}
+                "generator": self.generator.get_state(), "updates": self.updates, "env_steps": self.env_steps,
+                "acting": self.acting.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         for name in self._MODULES:
@@ -405,18 +413,18 @@ class SACAgent:
         self.rng.bit_generator.state = state["rng"]
         self.generator.set_state(state["generator"])
         self.updates, self.env_steps = int(state["updates"]), int(state["env_steps"])
+        self.acting.load_state_dict(state.get("acting", {}))
 
     # --- what the criteria read (Alg. 2; interface.CriterionView) -------------------------------------
-    def recent_states(self, batch_size: int, recent: int, rng: np.random.Generator) -> torch.Tensor:
-        return to_device(self.replay.recent_states(batch_size, recent, rng), self.device).float()
+    def _states(self, states: np.ndarray) -> torch.Tensor:
+        return to_device(states, self.device).float()
 
-    def outputs(self, network: str, states: torch.Tensor, layer: str) -> torch.Tensor:
+    def _outputs(self, net: nn.Module, states: torch.Tensor, layer: str) -> torch.Tensor:
         """[mean; log_std] of the actor's pre-tanh Gaussian (layer "policy"), or its last hidden layer.
 
         The authors' SAC code read the actor's last hidden layer, and for an MLP actor that is also the
         paper's "final hidden layer", so layer="encoder" and layer="hidden" give the same features.
         """
-        net = pick_network(self, network)
         with torch.inference_mode():
             if layer == POLICY_LAYER:
                 return torch.cat(net(states), dim=-1)

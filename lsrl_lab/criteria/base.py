@@ -18,7 +18,7 @@ from typing import Any, ClassVar, Literal, Mapping
 import numpy as np
 
 from ..errors import is_count, require
-from ..interface import CriterionView
+from ..interface import CriterionView, acting_record
 
 
 @dataclass(frozen=True)
@@ -160,17 +160,34 @@ class BatchCriterion(Criterion):
     draw: str = "recent"
     """Where B comes from: "recent" (uniformly from the most recent `recent` transitions, Sec. 4.3) or
     "replay" (uniformly from the whole replay, ignoring `recent`: the authors' SAC code)."""
+    deployed: str = "recompute"
+    """Where the deployed network's outputs on B come from: "recompute" (a forward pass over B at every
+    check, as every shipped run was made) or "acting" (what the deployed network computed when it acted on
+    each state, kept by the agent: about half the check's arithmetic, the same statistic up to the round-off
+    of a batch of 1 against a batch of 512; states acted on before the last deployment, and an agent that
+    keeps nothing, are computed afresh; draw="replay" always recomputes). docs/protocol.md §2."""
 
     def __post_init__(self):
         require(self.check in ("reset", "periodic"),
                 f"check must be 'reset' or 'periodic', got {self.check!r}")
         require(self.draw in ("recent", "replay"), f"draw must be 'recent' or 'replay', got {self.draw!r}")
+        require(self.deployed in ("recompute", "acting"),
+                f"deployed must be 'recompute' or 'acting', got {self.deployed!r}")
         for name in ("batch_size", "recent", "check_every"):
             require(is_count(getattr(self, name)), f"{name} must be a positive integer (states / env steps), "
                     f"got {getattr(self, name)!r}")
         require(is_count(self.force_interval, 0), f"force_interval must be >= 0 env steps, an integer "
                 f"(0 disables it), got {self.force_interval!r}")
         self._last_check = 0
+
+    deployed_layer: ClassVar[str]
+    """The layer whose deployed outputs the statistic reads (interface.LAYERS)."""
+
+    def bind(self, view, rng) -> None:
+        super().bind(view, rng)
+        self._from_acting = self.deployed == "acting" and self.draw == "recent" and acting_record(view)
+        if self._from_acting:
+            view.remember_acting(self.deployed_layer, self.recent)
 
     def state_dict(self) -> dict:
         return {"last_check": self._last_check}
@@ -202,7 +219,8 @@ class BatchCriterion(Criterion):
         if self.skip_check():
             return NO_SWITCH
         window = self.recent if self.draw == "recent" else WHOLE_REPLAY
-        value = self.statistic(self.view.recent_states(self.batch_size, window, self.rng))
+        draw = self.view.recent_draw if self._from_acting else self.view.recent_states  # the same states
+        value = self.statistic(draw(self.batch_size, window, self.rng))
         return Decision(self.triggered(value), statistic=value)
 
     def skip_check(self) -> bool:

@@ -72,6 +72,10 @@ class Feature(BatchCriterion):
         super().load_state_dict(state)
         self._checks = int(state.get("checks", 0))
 
+    @property
+    def deployed_layer(self) -> str:
+        return self.layer
+
     def statistic(self, states) -> float:
         return feature_similarity(self.view, states, self.layer)
 

@@ -39,6 +39,7 @@ class Policy(BatchCriterion):
     order = 2
     color = "#ff7f0e"
     threshold = Threshold("ge", "sigma_p")
+    deployed_layer = POLICY_LAYER
     defaults = {"mujoco": {"sigma_p": 1.5}}  # a KL in nats
     sigma_p: float = 0.5
     """Threshold on delta: a mismatch ratio in [0, 1] (discrete) or a KL in nats (continuous; 1.5)."""
