@@ -39,10 +39,11 @@ def main():
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--steps", type=int, default=12_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=2_000)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s threads, 1 by default)")
     p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
                    help="criteria to time against none (comma-separated; '' for none)")
     args = p.parse_args()
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     print(machine_line(args.repeats))
 
     env_s = median_of(args.repeats, lambda: env_seconds_per_step("gymic", 50_000))

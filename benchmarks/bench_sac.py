@@ -41,10 +41,11 @@ def main():
     p.add_argument("--steps", type=int, default=4_000, help="env steps per training loop")
     p.add_argument("--learning-starts", type=int, default=1_000)
     p.add_argument("--env", default="mujoco:HalfCheetah")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (train()'s threads, 1 by default)")
     p.add_argument("--criteria", default=",".join(CRITERIA[1:]),
                    help="criteria to time against none (comma-separated; '' for none)")
     args = p.parse_args()
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     print(machine_line(args.repeats))
 
     def make(criterion, **extra):

@@ -127,7 +127,7 @@ def _parser() -> argparse.ArgumentParser:
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
     presets = ("quick: minutes to an hour on a laptop; smoke: seconds; learn (atari): a Pong run that learns, "
-               "about 3 core-hours; paper: the paper's budget, hours to days")
+               "3 to 4 core-hours; paper: the paper's budget, hours to days")
 
     r = command("run", "train one env x criterion x seed", [
         "lsrl-lab run --env gymic --criterion feature                   # quick preset: minutes",

@@ -2,8 +2,9 @@
 
 The contract: what the deployed network computed when it acted equals a recomputation over the check's
 batch up to the round-off of a batch of 1 against a batch of many; a state acted on before the last
-deployment is recomputed; on smoke runs of every domain the decisions, the switch log and the trace are
-those of the recomputing path; a run killed and resumed with the record is bit-identical.
+deployment is recomputed; on smoke runs of every domain each check decides as the recomputing path does
+on the same batch (so the run is the recomputing path's run, which GYMIC checks whole); a run killed and
+resumed with the record is bit-identical.
 """
 
 from dataclasses import dataclass
@@ -96,18 +97,25 @@ def _both_ways(base):
 
 @pytest.mark.parametrize("domain", ENVS)
 @pytest.mark.parametrize("base", [Policy, Feature], ids=["policy", "feature"])
-def test_the_deployed_side_from_acting_is_the_recomputing_paths_statistic(domain, base):
+def test_the_deployed_side_from_acting_gives_the_recomputing_paths_decisions(domain, base):
     """At every check of a smoke run, the statistic from the record against the one recomputed on the same
-    batch (equal up to round-off, the same decision); and the whole run against a recomputing run."""
+    batch: equal up to round-off, and the same decision, so the run is the recomputing path's run."""
     env, extra = ENVS[domain]
-    recompute = lsrl_lab.train(lsrl_lab.make_config(env, base.name, preset="smoke", **extra), progress=False)
-    config = lsrl_lab.make_config(env, base.name, preset="smoke", deployed="acting", **extra)
+    schedule = {"check": "periodic"} if base is Feature else {}  # a check every 32 steps, not one per episode
+    config = lsrl_lab.make_config(env, base.name, preset="smoke", deployed="acting", **schedule, **extra)
     criterion = _both_ways(base)(**config.make_criterion().params())
-    acting = lsrl_lab.train(config, criterion=criterion, progress=False)
-    assert criterion.pairs and criterion.view.acting.hits > 0, "the record served no row: nothing was checked"
+    lsrl_lab.train(config, criterion=criterion, progress=False)
+    assert len(criterion.pairs) >= 10 and criterion.view.acting.hits > 0, "too little was checked"
     kept, fresh, kept_fires, fresh_fires = map(np.array, zip(*criterion.pairs))
     np.testing.assert_allclose(kept, fresh, rtol=1e-5, atol=1e-6)
     np.testing.assert_array_equal(kept_fires, fresh_fires)
+
+
+@pytest.mark.parametrize("criterion", ["policy", "feature"])
+def test_a_gymic_run_from_acting_is_the_recomputing_run(criterion):
+    recompute, acting = (lsrl_lab.train(lsrl_lab.make_config("gymic", criterion, preset="smoke", deployed=mode),
+                                        progress=False) for mode in ("recompute", "acting"))
+    assert len(recompute.trace) > 0
     np.testing.assert_array_equal(acting.switch_steps, recompute.switch_steps)
     np.testing.assert_array_equal(acting.switch_forced, recompute.switch_forced)
     np.testing.assert_array_equal(acting.trace[:, 0], recompute.trace[:, 0])

@@ -208,13 +208,11 @@ def presets() -> dict:
         # A run that learns Pong: the paper's Rainbow settings (20K warm-up, target copy every 8K agent
         # steps, 1M replay) over 500K agent steps (2M frames), the deployed policy playing 5 full games
         # every 10K steps, so the last 10% (the R of RSI) holds 5 evaluations, 25 games. None keeps the
-        # Fig. 2 record (criteria/none.py), one measurement every 100 updates; Policy and Feature take the
-        # deployed side of their checks from acting (docs/protocol.md §2).
+        # Fig. 2 record (criteria/none.py), one measurement every 100 updates.
         "learn": Preset(RunSettings(total_steps=500_000, eval_every=10_000, eval_episodes=5,
                                     checkpoint_every=25_000),
                         RainbowConfig(learning_starts=20_000, target_update=8_000, **cnn),
-                        {"none": {"probe_every": 100}, "policy": {"deployed": "acting"},
-                         "feature": {"deployed": "acting"}}),
+                        {"none": {"probe_every": 100}}),
         # Seconds per run (CI, the lesson): about 150 updates; one game at the start and the end, each cut
         # after 200 agent steps (an untrained agent's full game of Pong takes about 760).
         "smoke": Preset(RunSettings(total_steps=800, eval_every=800, eval_episodes=1, eval_max_steps=200),
