@@ -138,3 +138,22 @@ def test_a_run_killed_and_resumed_with_the_record_is_bit_identical(tmp_path):
     _crash_at(config, tmp_path / "run", 700)
     resumed = lsrl_lab.train(config, tmp_path / "run", progress=False, resume=True)
     assert_same_run(reference, resumed)
+
+
+def test_a_batch_criterion_that_names_no_layer_refuses_acting_in_one_line():
+    from lsrl_lab.criteria.base import BatchCriterion
+    from lsrl_lab.errors import LsrlError
+
+    @dataclass
+    class Mine(BatchCriterion):
+        name, label, order = "mine", "Mine", 9
+
+        def statistic(self, states):
+            return 0.0
+
+        def triggered(self, value):
+            return False
+
+    Mine()  # recomputing needs no layer
+    with pytest.raises(LsrlError, match="does not say which layer .* use deployed='recompute'"):
+        Mine(deployed="acting")

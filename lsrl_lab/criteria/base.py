@@ -173,6 +173,9 @@ class BatchCriterion(Criterion):
         require(self.draw in ("recent", "replay"), f"draw must be 'recent' or 'replay', got {self.draw!r}")
         require(self.deployed in ("recompute", "acting"),
                 f"deployed must be 'recompute' or 'acting', got {self.deployed!r}")
+        require(self.deployed == "recompute" or hasattr(type(self), "deployed_layer"),
+                f"{type(self).__name__} does not say which layer its statistic reads (deployed_layer), so "
+                f"deployed='acting' cannot serve it: use deployed='recompute'")
         for name in ("batch_size", "recent", "check_every"):
             require(is_count(getattr(self, name)), f"{name} must be a positive integer (states / env steps), "
                     f"got {getattr(self, name)!r}")
