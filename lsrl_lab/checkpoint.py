@@ -106,6 +106,14 @@ def load(path: Path) -> tuple[dict, dict]:
                               f"delete it to start that run over") from None
 
 
+def read_meta(path: Path) -> dict:
+    """A checkpoint's step and config without reading its arrays."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(z["__meta__"].tobytes().decode())
+    meta.pop("state")
+    return meta
+
+
 def _fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY)

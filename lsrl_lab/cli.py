@@ -33,7 +33,7 @@ CRITERIA = ("none", "fix", "policy", "feature", "visitation", "info")
 SET_NAMES = {
     "run (every domain)": "total_steps eval_every eval_episodes eval_max_steps checkpoint_every",
     "agent, gymic and atari (Rainbow)": "lr adam_eps fused_adam minibatch_size gamma multi_step atoms v_min "
-                                        "v_max replay_capacity priority_exponent beta_start replay_period "
+                                        "v_max replay_capacity priority_exponent beta_start beta_steps replay_period "
                                         "learning_starts target_update grad_clip bonus bonus_hash_dim "
                                         "bonus_reference reward_clip encoder hidden stream_hidden stack "
                                         "precision channels_last",
@@ -128,7 +128,7 @@ def _parser() -> argparse.ArgumentParser:
     scale.add_argument("--checkpoint-dir", default=None, help="checkpoints of the runs (default: <out>/.checkpoints); "
                        "on a cluster, a folder every node can reach")
     presets = ("quick: minutes to an hour on a laptop; smoke: seconds; learn (atari): a budget for a Pong run "
-               "that learns, 3 to 4 core-hours; paper: the paper's budget, hours to days")
+               "that learns, 7 to 8 core-hours; paper: the paper's budget, hours to days")
 
     r = command("run", "train one env x criterion x seed", [
         "lsrl-lab run --env gymic --criterion feature                   # quick preset: minutes",

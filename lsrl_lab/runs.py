@@ -38,7 +38,8 @@ from .interface import agent_losses
 from .live import MetricsLog, live_folder
 from .loop import run as run_loop
 
-__all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "finished_run", "run_name", "build_agent"]
+__all__ = ["RunResult", "train", "save_run", "load_run", "load_runs", "finished_run", "run_name", "build_agent",
+           "extend_checkpoint"]
 
 
 @dataclass
@@ -116,8 +117,9 @@ def versions(device=None) -> dict:
 
 
 # Fields added after run folders were first named, with the value that leaves them out of a name's digest
-# (the behaviour from before they existed): an uncapped evaluation, the count bonus hashing x itself.
-NAMED_BEFORE = {("run", "eval_max_steps"): 0, ("agent", "bonus_reference"): "none"}
+# (the behaviour from before they existed): an uncapped evaluation, the count bonus hashing x itself,
+# PER's beta annealed over the whole run.
+NAMED_BEFORE = {("run", "eval_max_steps"): 0, ("agent", "bonus_reference"): "none", ("agent", "beta_steps"): 0}
 
 
 def run_name(config: Config) -> str:
@@ -153,6 +155,40 @@ def checkpoint_folder(run_dir: str | os.PathLike) -> Path:
     """Where a run's checkpoints live by default: <parent>/.checkpoints/<run folder name>."""
     run_dir = Path(run_dir)
     return run_dir.parent / ".checkpoints" / run_dir.name
+
+
+def _pinned(config: Config) -> dict:
+    """What fixes every step of a run except how many there are: its identity without total_steps, the
+    agent's schedules that follow the run's length pinned to it (RainbowConfig.pinned; SAC has none)."""
+    pin = getattr(config.agent, "pinned", None)
+    d = dataclasses.replace(config, agent=pin(config.total_steps) if pin else config.agent).identity()
+    d["run"].pop("total_steps")
+    return d
+
+
+def extend_checkpoint(source: str | os.PathLike, config: Config, folder: str | os.PathLike) -> Path:
+    """Make a run longer: a checkpoint of a shorter run, re-labelled as one of `config`, in `folder`.
+
+    Refused (one line, before anything is written) unless every step up to the checkpoint is computed
+    the same under both configs: they may differ only in total_steps, with any schedule that follows the
+    run's length fixed (Rainbow: beta_steps = the old run's total_steps), and the checkpoint must lie before
+    the new end. Resuming `config` from `folder` then trains exactly as a run of `config` from step 0
+    would (tests/test_checkpoints.py). Used to extend the shipped Pong None run (results/README.md).
+    """
+    from .checkpoint import load
+    state, meta = load(Path(source))
+    old, step = Config.from_dict(meta["config"]), int(meta["step"])
+    require(step < config.total_steps,
+            f"the checkpoint is at env step {step:,}: the new run must be longer (total_steps {config.total_steps:,})")
+    require(_pinned(old) == _pinned(config),
+            "the new config must differ from the checkpoint's only in total_steps, with beta_steps set to the "
+            f"old run's length ({old.total_steps:,}) so that no step before the checkpoint changes")
+    require(step < old.total_steps or step % config.eval_every == 0,
+            f"a checkpoint of the old run's last step ({step:,}) holds its closing evaluation, which the new "
+            f"run does not make there (eval_every {config.eval_every:,}): use an earlier checkpoint")
+    checkpoints = Checkpoints(folder, 0, config.identity())
+    require(not checkpoints.files(), f"{folder} holds checkpoints already: remove them first")
+    return checkpoints.save(step, state)
 
 
 def train(config: Config, run_dir: str | os.PathLike | None = None, criterion=None, *,

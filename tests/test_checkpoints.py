@@ -6,6 +6,7 @@ log, evaluation curve, training returns, trace and final network weights; for GY
 visitation and info, and for Pong and Hopper under info.
 """
 
+import dataclasses
 import math
 import os
 import signal
@@ -239,3 +240,46 @@ def test_compare_resume_continues_an_unfinished_run_from_its_checkpoint(tmp_path
     assert none_run.wall_time == pytest.approx(e.value.results[0].wall_time, abs=0.01)   # loaded, not retrained
     assert_same_run(reference, fix_run)                              # continued from step 900, bit for bit
     assert not (tmp_path / f"{run_name(configs[1])}.failed.json").exists()
+
+
+# --- a run made longer from a shorter run's checkpoint (runs.extend_checkpoint) --------------------------
+
+def test_a_run_extended_from_a_shorter_runs_checkpoint_equals_the_longer_run(tmp_path):
+    """Rainbow's beta follows the run's length unless beta_steps pins it: a 2,000-step run's final
+    checkpoint, re-labelled as a 4,000-step run with beta_steps=2,000 and resumed, trains bit for bit as
+    that 4,000-step run from step 0 (final weights included), and differently from one whose beta anneals
+    over all 4,000 steps. Configs that would change an earlier step are refused before anything is written."""
+    from lsrl_lab.runs import extend_checkpoint
+    short = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=500)
+    long = lsrl_lab.make_config("gymic", "fix", preset="smoke", checkpoint_every=500, total_steps=4_000,
+                                beta_steps=2_000)
+    lsrl_lab.train(short, tmp_path / "short", progress=False, keep_checkpoint=True)
+    (source,) = checkpoint_folder(tmp_path / "short").glob("ckpt-*.npz")
+    for other, message in [(lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=4_000), "beta_steps"),
+                           (dataclasses.replace(long, criterion_params={"n": 50}), "only in total_steps"),
+                           (short, "must be longer")]:
+        with pytest.raises(LsrlError, match=message):
+            extend_checkpoint(source, other, tmp_path / "refused")
+    assert not (tmp_path / "refused").exists()
+    extend_checkpoint(source, long, checkpoint_folder(tmp_path / "long"))
+    extended = lsrl_lab.train(long, tmp_path / "long", progress=False, resume=True, keep_checkpoint=True)
+    reference = lsrl_lab.train(long, tmp_path / "ref", progress=False, keep_checkpoint=True)
+    assert_same_run(reference, extended)
+    a, b = _final_state(tmp_path / "ref"), _final_state(tmp_path / "long")
+    _same_tensors(a["agent"]["online"], b["agent"]["online"])
+    unpinned = lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=4_000)
+    lsrl_lab.train(unpinned, tmp_path / "unpinned", progress=False, keep_checkpoint=True)
+    c = _final_state(tmp_path / "unpinned")
+    assert not torch.equal(a["agent"]["online"]["value.weight"], c["agent"]["online"]["value.weight"])
+
+
+def test_the_closing_evaluation_of_a_run_off_the_schedule_is_not_extended(tmp_path):
+    """A 1,500-step run evaluates at its last step; a longer run with eval_every=1,000 does not, so that
+    checkpoint cannot continue it."""
+    from lsrl_lab.runs import extend_checkpoint
+    short = lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=1_500, beta_steps=1_500)
+    lsrl_lab.train(short, tmp_path / "short", progress=False, keep_checkpoint=True)
+    (source,) = checkpoint_folder(tmp_path / "short").glob("ckpt-*.npz")
+    long = lsrl_lab.make_config("gymic", "fix", preset="smoke", total_steps=3_000, beta_steps=1_500)
+    with pytest.raises(LsrlError, match="closing evaluation"):
+        extend_checkpoint(source, long, tmp_path / "refused")

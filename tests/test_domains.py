@@ -158,6 +158,8 @@ def test_every_reduced_preset_holds_five_evaluations_in_its_last_tenth():
     assert (learn.agent.target_update, learn.agent.learning_starts, learn.agent.replay_capacity) == (
         8_000, 20_000, 1_000_000)  # the paper's Rainbow settings
     assert learn.criterion_params == {"probe_every": 100}  # None keeps the Fig. 2 record
+    # 1M agent steps, beta annealed over the first 500K: the preset's first length, whose None run continues
+    assert (learn.total_steps, learn.agent.beta_steps) == (1_000_000, 500_000)
 
 
 # ======================================================================== presets, names, records

@@ -10,6 +10,7 @@ Taught in notebooks/02_gymic.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,7 +57,11 @@ class RainbowConfig:
     priority_exponent: float = 0.5
     """omega: priorities are |TD|^omega."""
     beta_start: float = 0.4
-    """Importance-sampling exponent at the start; annealed linearly to 1 over the run."""
+    """Importance-sampling exponent at the start; annealed linearly to 1 over `beta_steps`."""
+    beta_steps: int = 0
+    """Env steps over which beta anneals from beta_start to 1, then stays there (0: the whole run,
+    total_steps). Set, it lets a run be made longer without changing any step before its old end
+    (runs.extend_checkpoint)."""
     replay_period: int = 4
     """Env steps between gradient updates."""
     learning_starts: int = 20_000
@@ -105,6 +110,7 @@ class RainbowConfig:
                 f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         require(not self.channels_last or self.encoder == "nature_cnn",
                 "channels_last applies to the Nature CNN only (encoder='nature_cnn'); leave it False for the MLP")
+        require(is_count(self.beta_steps, 0), f"beta_steps must be an integer >= 0 env steps, got {self.beta_steps!r}")
         require(is_count(self.learning_starts, 0),
                 f"learning_starts must be an integer >= 0 env steps, got {self.learning_starts!r}")
         require(self.v_min < self.v_max, f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
@@ -115,6 +121,12 @@ class RainbowConfig:
         require(self.replay_capacity >= window,
                 f"replay_capacity ({self.replay_capacity}) must hold one batch plus the n-step window and a stack "
                 f"(at least {window} entries)")
+
+    def pinned(self, total_steps: int) -> "RainbowConfig":
+        """This config with the one schedule that follows the run's length (beta over the whole run,
+        beta_steps=0) pinned to total_steps: runs whose pinned configs agree compute the same steps up to
+        the shorter one's end (runs.extend_checkpoint)."""
+        return dataclasses.replace(self, beta_steps=self.beta_steps or total_steps)
 
     def learning_steps(self, total_steps: int) -> np.ndarray:
         """Env steps at which the agent updates: every replay_period steps after learning_starts."""
@@ -166,7 +178,7 @@ class RainbowAgent(RemembersActing):
         self.config = config
         self.device = torch.device(device)
         self.num_actions = int(num_actions)
-        self.total_steps = int(total_steps)
+        self.beta_steps = int(config.beta_steps or total_steps)  # env steps of beta's annealing
         self.stack = config.stack
         self.frame_dtype = frame_dtype
         self.obs_shape = (config.stack, *frame_shape)
@@ -245,7 +257,7 @@ class RainbowAgent(RemembersActing):
             self.target.load_state_dict(self.online.state_dict())
         if step % c.replay_period != 0 or not self.replay.ready:
             return False
-        progress = min(1.0, step / self.total_steps)
+        progress = min(1.0, step / self.beta_steps)
         self.learn(self.replay.sample(c.minibatch_size, c.beta_start + (1 - c.beta_start) * progress))
         return True
 

@@ -205,15 +205,18 @@ def presets() -> dict:
         # A first look on a laptop: the start of the learning curve.
         "quick": Preset(RunSettings(total_steps=100_000, eval_every=25_000, eval_episodes=3, checkpoint_every=25_000),
                         RainbowConfig(learning_starts=10_000, target_update=2_000, replay_capacity=100_000, **cnn)),
-        # A run that learns Pong: the paper's Rainbow settings (20K warm-up, target copy every 8K agent
-        # steps, 1M replay) over 500K agent steps (2M frames), the deployed policy playing 5 full games
-        # every 10K steps, so the last 10% (the R of RSI) holds 5 evaluations, 25 games. None keeps the
-        # Fig. 2 record (criteria/none.py), one measurement every 100 updates. The count bonus hashes
+        # A budget for a Pong run that learns: the paper's Rainbow settings (20K warm-up, target copy every
+        # 8K agent steps, 1M replay) over 1M agent steps (4M frames), the deployed policy playing 5 full
+        # games every 10K steps, so the last 10% (the R of RSI) holds 10 evaluations, 50 games. None keeps
+        # the Fig. 2 record (criteria/none.py), one measurement every 100 updates. The count bonus hashes
         # x - f_0 (bonus_reference="first"): on raw frames it met 7 codes in 125K states of Pong and
-        # explored nothing (docs/protocol.md §3).
-        "learn": Preset(RunSettings(total_steps=500_000, eval_every=10_000, eval_episodes=5,
+        # explored nothing (docs/protocol.md §3). The preset first ended at 500K; None had not learned by
+        # then, so it was made 1M with PER's beta still annealed over the first 500K (beta_steps), which
+        # lets that run continue from its checkpoint unchanged (docs/checkpoints.md, "Making a run longer").
+        "learn": Preset(RunSettings(total_steps=1_000_000, eval_every=10_000, eval_episodes=5,
                                     checkpoint_every=25_000),
-                        RainbowConfig(learning_starts=20_000, target_update=8_000, bonus_reference="first", **cnn),
+                        RainbowConfig(learning_starts=20_000, target_update=8_000, bonus_reference="first",
+                                      beta_steps=500_000, **cnn),
                         {"none": {"probe_every": 100}}),
         # Seconds per run (CI, the lesson): about 150 updates; one game at the start and the end, each cut
         # after 200 agent steps (an untrained agent's full game of Pong takes about 760).
