@@ -26,6 +26,8 @@ def main(argv=None) -> None:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     a = p.parse_args(argv)
+    if not a.checkpoint.is_file():
+        sys.exit(f"extend_run: no checkpoint file {a.checkpoint} (a run's are in <out>/.checkpoints/<run>/ckpt-*.npz)")
     try:
         old = Config.from_dict(checkpoint.read_meta(a.checkpoint)["config"])
         new = make_config(old.env, old.criterion, preset=a.preset, seed=old.seed, **_overrides(a.set))
