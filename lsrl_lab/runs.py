@@ -30,6 +30,7 @@ import numpy as np
 
 from . import agents, devices, metrics, testing
 from .checkpoint import Checkpoints
+from .checkpoint import load as load_checkpoint
 from .config import Config, make_config
 from .domains import make_env
 from .errors import LsrlError, require
@@ -175,8 +176,7 @@ def extend_checkpoint(source: str | os.PathLike, config: Config, folder: str | o
     the new end. Resuming `config` from `folder` then trains exactly as a run of `config` from step 0
     would (tests/test_checkpoints.py). Used to extend the shipped Pong None run (results/README.md).
     """
-    from .checkpoint import load
-    state, meta = load(Path(source))
+    state, meta = load_checkpoint(Path(source))
     old, step = Config.from_dict(meta["config"]), int(meta["step"])
     require(step < config.total_steps,
             f"the checkpoint is at env step {step:,}: the new run must be longer (total_steps {config.total_steps:,})")
