@@ -752,7 +752,8 @@ for c in CRITERIA[1:]:
 # `plots.plot_grid` draws Fig. 5: for each task the deployed actor's evaluation return (top; mean ±
 # std over seeds) above the switching cost on a log scale (bottom). First from the runs this
 # repository ships (`results/mujoco/`: the reduced benchmark, Hopper and HalfCheetah × six criteria ×
-# 2 seeds, 100K env steps per run where the paper runs 1.5M), whatever your budget. The title says
+# 3 seeds, 100K env steps per run where the paper runs 1.5M, evaluated every 2K env steps so that each
+# run's R averages 5 evaluations), whatever your budget. The title says
 # which criteria and seeds each task holds. `results/README.md` gives the machine and the dates and
 # sets each of the paper's MuJoCo findings against these runs; `lsrl-lab report results/mujoco`
 # regenerates the figure and its tables from a clean clone.
@@ -774,17 +775,17 @@ for r in sorted((r for r in shipped if r.config.criterion == "policy"), key=lamb
 
 # %% [markdown]
 # **Why Policy stalls on HalfCheetah.** The paper calls the policy criterion "the most unstable
-# training"; the shipped runs show the opposite failure. On HalfCheetah Policy deploys 1–4 times, all
-# before 15.6K env steps (the last lines above), and then never again: after its last switch the KL δ
-# between the online and the deployed actor climbs to about 1.4 nats and stays below σ_p = 1.5 for
-# the remaining ~85K env steps, so the deployed actor stays at its early level (R 1,106 and −0.4 for
-# the two seeds against None's 6,367; fluctuation 0.10 of None's, `results/README.md`). Nothing in
-# the rule forces a deployment, and every transition comes from the deployed actor, so a threshold
-# the drift does not reach freezes the behaviour: section 3.4 showed that 1,500 updates move the
-# actor by well under 1.5 nats. On Hopper, where δ crosses 1.5 about a hundred times, Policy keeps
-# deploying and its fluctuation is 0.57 of None's. So at this budget Policy stalls rather than
-# oscillates; whether a paper-length run (1.5M env steps) lets δ reach σ_p again is open here
-# (exercise 3 varies σ_p).
+# training"; the shipped runs show the opposite failure. On HalfCheetah Policy deploys 3–7 times, all
+# before 29.2K env steps (the last lines above), and then never again: after its last switch the KL δ
+# between the online and the deployed actor climbs to 1.2–1.4 nats and stays below σ_p = 1.5 for
+# the remaining 70K env steps or more, so the deployed actor stays at its early level (R 826, 2,495
+# and 2,691 for the three seeds against None's 5,863; fluctuation 0.31 of None's, `results/README.md`).
+# Nothing in the rule forces a deployment, and every transition comes from the deployed actor, so a
+# threshold the drift does not reach freezes the behaviour: section 3.4 showed that 1,500 updates move
+# the actor by well under 1.5 nats. On Hopper, where δ crosses 1.5 between 45 and 142 times per run,
+# Policy keeps deploying to the end and its fluctuation is 0.40 of None's. So at this budget Policy
+# stalls rather than oscillates; whether a paper-length run (1.5M env steps) lets δ reach σ_p again
+# is open here (exercise 3 varies σ_p).
 
 # %% [markdown]
 # At 100K env steps (a fifteenth of a paper run, 95K of them learning) the reward curves are the
@@ -985,12 +986,12 @@ print("example run folder name:", lsrl_lab.runs.run_name(results[0].config))
 #
 # </details>
 #
-# **Q5.** In the shipped runs Policy deploys 1–4 times on HalfCheetah and then stops. Why?
+# **Q5.** In the shipped runs Policy deploys 3–7 times on HalfCheetah and then stops. Why?
 #
 # <details><summary>Answer</summary>
 #
 # After its last switch the KL δ between the online and the deployed actor stays below σ_p = 1.5 (it
-# peaks at about 1.4 nats), nothing forces a deployment, and every transition comes from the frozen
+# peaks at 1.2–1.4 nats), nothing forces a deployment, and every transition comes from the frozen
 # deployed actor, which stays at its early reward. At this budget Policy stalls rather than oscillates.
 #
 # </details>

@@ -256,9 +256,13 @@ def test_smoke_and_quick_costs_quoted_match_the_presets():
 def test_lesson_04_policy_stall_quotes_the_shipped_runs():
     text = prose(lesson("04"))
     runs = sorted((RESULTS / "mujoco").glob("mujoco-HalfCheetah-policy-quick-seed*"))
+    assert len(runs) == 3, runs
     costs = [summary(p)["switching_cost"] for p in runs]
     last = [max(int(line.split(",")[0]) for line in (p / "switches.csv").read_text().splitlines()[1:]) for p in runs]
-    assert f"Policy deploys {min(costs)}–{max(costs)} times, all before 15.6K env steps" in text
-    assert max(last) < 15_600, last
-    rewards = sorted(summary(p)["final_reward"] for p in runs)
-    assert f"R {rewards[1]:,.0f} and −{abs(rewards[0]):.1f}" in text
+    before = math.ceil(max(last) / 100) / 10                  # e.g. 29,184 -> "29.2K"
+    assert f"Policy deploys {min(costs)}–{max(costs)} times, all before {before}K env steps" in text
+    left = summary(runs[0])["total_steps"] / 1000 - before   # K env steps after the last switch, at least
+    assert f"the remaining {int(left) // 10 * 10}K env steps or more" in text
+    rewards = [f"{r:,.0f}".replace("-", "−") for r in sorted(summary(p)["final_reward"] for p in runs)]
+    assert f"R {rewards[0]}, {rewards[1]} and {rewards[2]} for the three seeds" in text
+    assert f"Policy deploys {min(costs)}–{max(costs)} times on HalfCheetah and then stops" in text   # the self-check
