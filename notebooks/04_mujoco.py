@@ -808,7 +808,7 @@ plt.show()
 # a staircase below it, Visitation on top of None; Feature, Policy and Info decide for
 # themselves. Over a paper run Feature and Policy should sit orders of magnitude lower, Info in the
 # authors' form only a few times lower (the paper's MuJoCo Info RSI implies about 11K switches per
-# 1.5M env steps, against None's 29 800; the shipped quick runs: 1,752 and 1,158 against 1,900).
+# 1.5M env steps, against None's 29 800; the shipped quick runs: 1,737 and 1,172 against 1,900).
 # In the paper's Fig. 5 (Sec. 5.3): "the feature-based solution achieves the lowest switching cost
 # among all the baseline methods while the policy-based solution produces the most unstable training",
 # and FIX, with a
