@@ -235,8 +235,7 @@ def test_help_and_version_import_neither_torch_nor_numpy(argv):
 @pytest.mark.parametrize("domain, runs", [
     ("gymic", ["gymic-doubling-paper-seed0", "gymic-doubling-paper-seed1", "gymic-doubling-paper-seed2"]),
     ("atari", ["atari-Breakout-doubling-quick-seed0", "atari-Pong-doubling-quick-seed0"]),
-    ("mujoco", ["mujoco-HalfCheetah-doubling-quick-seed0", "mujoco-HalfCheetah-doubling-quick-seed1",
-                "mujoco-Hopper-doubling-quick-seed0", "mujoco-Hopper-doubling-quick-seed1"]),
+    ("mujoco", [f"mujoco-{task}-doubling-quick-seed{s}" for task in ("HalfCheetah", "Hopper") for s in (0, 1, 2)]),
 ])
 def test_lab_dry_run_plans_a_new_criterion_file_against_the_shipped_results(domain, runs, tmp_path, monkeypatch,
                                                                            capsys):
