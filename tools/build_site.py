@@ -64,8 +64,14 @@ def _execute(path: Path, env: dict, timeout: int):
 
     os.environ.clear()
     os.environ.update(env)
-    notebook = nbformat.read(path, as_version=4)
-    result = single_nb_execution(notebook, cwd=str(path.parent), timeout=timeout, allow_errors=True)
+    for attempt in (1, 2):
+        notebook = nbformat.read(path, as_version=4)
+        try:
+            result = single_nb_execution(notebook, cwd=str(path.parent), timeout=timeout, allow_errors=True)
+            break
+        except RuntimeError as e:   # no cell ran: the kernel did not start (seen once: a port taken between
+            if attempt == 2 or "before replying to kernel_info" not in str(e):   # pick and bind, zmq)
+                raise
     return notebook, result.time, None if result.err is None else f"{type(result.err).__name__}: {result.err}"
 
 
