@@ -174,8 +174,8 @@ def extend_checkpoint(source: str | os.PathLike, config: Config, folder: str | o
     the same under both configs: they may differ only in total_steps, with any schedule that follows the
     run's length fixed (Rainbow: beta_steps = the old run's total_steps), and the checkpoint must lie before
     the new end. Resuming `config` from `folder` then trains exactly as a run of `config` from step 0
-    would (tests/test_checkpoints.py). It took the Pong None run of Atari's learn preset from 500K to 1M
-    agent steps (results/README.md).
+    would (tests/test_checkpoints.py). It made the 500K Pong None run of Atari's learn preset a 1M run,
+    which continues from its 475K checkpoint (results/README.md).
     """
     state, meta = load_checkpoint(Path(source))
     old, step = Config.from_dict(meta["config"]), int(meta["step"])

@@ -69,8 +69,9 @@ def _execute(path: Path, env: dict, timeout: int):
         try:
             result = single_nb_execution(notebook, cwd=str(path.parent), timeout=timeout, allow_errors=True)
             break
-        except RuntimeError as e:   # no cell ran: the kernel did not start (seen once: a port taken between
-            if attempt == 2 or "before replying to kernel_info" not in str(e):   # pick and bind, zmq)
+        except RuntimeError as e:
+            # no cell ran: the kernel did not start (seen once: a zmq port taken between pick and bind)
+            if attempt == 2 or "before replying to kernel_info" not in str(e):
                 raise
     return notebook, result.time, None if result.err is None else f"{type(result.err).__name__}: {result.err}"
 
